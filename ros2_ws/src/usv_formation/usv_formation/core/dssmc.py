@@ -1,0 +1,251 @@
+"""Dynamic surface sliding-mode controller (DSSMC) of one USV, eq. (14)-(36).
+
+The same class controls the leader (reference: its path, eq. 45/46) and each
+follower (reference: eq. 6 from the leader's actual pose).  One call of `step`
+is one control period:
+
+  1. disturbance estimate d_hat                         eq. (9)
+  2. position error, virtual velocities alpha_u/v       eq. (14), (18)
+  3. filter alpha_u -> X_u, X_u'                        eq. (21)-(22)
+  4. surge law: s1, tau_u                               eq. (19), (23)-(24)
+  5. intermediate p, filter p -> X_p, X_p'              eq. (28)-(30)
+  6. alpha_v' = X_p - r alpha_u                         eq. (31)
+  7. v'_f from the model, smoothed by the LVTD           eq. (3), (35)
+  8. yaw law: s2, r'_d, tau_r                           eq. (25), (33)-(36)
+  9. magnitude and rate limits; observer update
+
+Derived forms used where the printed equations carry slips (paper-notes.md):
+  eq. (24)/(36) compensate with the estimate d_hat, not the error d_tilde;
+  eq. (27)/(28) bracket starts with x''_fd / y''_fd;
+  eq. (32)/(34) use r X'_u (not r X_p) and -v''_f (not -v'_f);
+  eq. (36) Coriolis term is -(m11 - m22) u v.
+Choices the paper leaves open (documented in docs/method.md):
+  v'_f is eq. (3) with the measured state, nominal parameters and no sway
+  disturbance term (sway is not compensated); "without LVTD" uses that v'_f and
+  its backward difference as v''_f; |alpha_u| in eq. (34) is floored at
+  alpha_u_min, keeping its sign.
+
+Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from usv_sim.core.actuator import ActuatorLimits
+from usv_sim.core.model import VesselParams, body_acceleration
+
+from .filters import FirstOrderFilter
+from .geometry import Reference
+from .lvtd import TrackingDifferentiator
+from .observer import DisturbanceObserver
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller parameters of Tables 2 and 4 (units for the paper's SI model)."""
+
+    k1: float = 4.0          # virtual-velocity gain, x [m/s], eq. (18)
+    k2: float = 4.0          # virtual-velocity gain, y [m/s], eq. (18)
+    C: float = 10.0          # smoothing constant of W [m^2], eq. (18)
+    T1: float = 0.1          # alpha_u filter time constant [s], eq. (21)
+    T2: float = 0.1          # p filter time constant [s], eq. (29)
+    lambda1: float = 1e-4    # surge integral weight [1/s], eq. (19)
+    lambda2: float = 25.0    # sway error weight [1/s], eq. (25)
+    lambda3: float = 0.55    # sway integral weight [1/s^2], eq. (25)
+    eta1: float = 0.1        # surge reaching gain [1/s], eq. (23)
+    eta2: float = 0.1        # yaw reaching gain [1/s], eq. (33)
+    eps1: float = 0.01       # surge switching gain [m/s^2], eq. (23)
+    eps2: float = 0.01       # yaw switching gain [m/s^3], eq. (33)
+
+
+GAIN_NAMES = tuple(f.name for f in fields(Gains))
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """What Tables 2/4 do not give; defaults from paper-notes.md (a starting point)."""
+
+    observer_bandwidth: tuple[float, float, float] = (10.0, 10.0, 10.0)   # L_u, L_v, L_r [1/s]
+    lvtd_rr: float = 30.0            # LVTD parameter rr [1/s], eq. (35)
+    use_lvtd: bool = True            # False: v'_f from eq. (3), v''_f its backward difference
+    alpha_u_min: float = 0.1         # floor on |alpha_u| in eq. (34) [m/s]
+    anti_windup: bool = True         # hold the integrals of eq. (19)/(25) while the command saturates
+
+
+class _ScalarMath:
+    sin, cos, tanh, sqrt = math.sin, math.cos, math.tanh, math.sqrt
+
+    @staticmethod
+    def floor_abs(a, floor):
+        """Sign-preserving floor: |a| >= floor (0 counts as positive)."""
+        return a if abs(a) >= floor else math.copysign(floor, a)
+
+    @staticmethod
+    def clip(a, lo, hi):
+        return lo if a < lo else hi if a > hi else a
+
+    @staticmethod
+    def where(cond, a, b):
+        return a if cond else b
+
+
+class _ArrayMath:
+    sin, cos, tanh, sqrt, clip, where = np.sin, np.cos, np.tanh, np.sqrt, np.clip, np.where
+
+    @staticmethod
+    def floor_abs(a, floor):
+        return np.where(np.abs(a) >= floor, a, np.copysign(floor, a))
+
+
+SCALAR_MATH, ARRAY_MATH = _ScalarMath(), _ArrayMath()
+
+
+class DSSMCController:
+    """DSSMC for one vessel (or a batch of identical-structure vessels with ARRAY_MATH)."""
+
+    def __init__(self, gains: Gains, limits: ActuatorLimits, model: VesselParams,
+                 config: ControllerConfig, dt: float, xp=SCALAR_MATH):
+        self.g, self.lim, self.p, self.cfg, self.dt, self.xp = gains, limits, model, config, float(dt), xp
+        self.observer = DisturbanceObserver(model, config.observer_bandwidth, dt)
+        self.filter_u = FirstOrderFilter(gains.T1, dt)      # eq. (21)
+        self.filter_p = FirstOrderFilter(gains.T2, dt)      # eq. (29)
+        self.lvtd = TrackingDifferentiator(config.lvtd_rr, dt) if config.use_lvtd else None
+        self.terms: dict[str, float] = {}
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget all internal state; the next `step` re-initialises from its measurement."""
+        self._started = False
+
+    def _start(self, state, ref: Reference) -> None:
+        x, y, psi, u, v, r = state
+        self.observer.reset(u, v, r)
+        self.int_ue = 0.0 * u            # integral of u_e, eq. (19)
+        self.int_ve = 0.0 * u            # integral of v_e, eq. (25)
+        self.tau_prev = (0.0 * u, 0.0 * u)
+        alpha_u, _, p = self._alpha_and_p(state, ref)
+        self.filter_u.reset(alpha_u)     # X_u(0) = alpha_u(0), eq. (21)
+        self.filter_p.reset(p)           # X_p(0) = p(0), eq. (29)
+        v_dot0 = self._sway_acceleration(u, v, r)
+        if self.lvtd is not None:
+            self.lvtd.reset(v_dot0)
+        self.v_dot_prev = v_dot0
+        self._started = True
+
+    def _sway_acceleration(self, u, v, r):
+        """v'_f from eq. (3), row 5, nominal model, sway disturbance not compensated."""
+        return body_acceleration(u, v, r, 0.0, 0.0, 0.0, 0.0, 0.0, self.p)[1]
+
+    def _alpha_and_p(self, state, ref: Reference):
+        """Virtual velocities, eq. (18), and the intermediate quantity p, eq. (28) corrected."""
+        xp, g = self.xp, self.g
+        x, y, psi, u, v, r = state
+        c, s = xp.cos(psi), xp.sin(psi)
+        # eq. (14): position error
+        xe, ye = x - ref.x, y - ref.y
+        # eq. (18): W = sqrt(xe^2 + ye^2 + C)
+        W = xp.sqrt(xe * xe + ye * ye + g.C)
+        A = ref.x_dot - g.k1 * xe / W
+        B = ref.y_dot - g.k2 * ye / W
+        # eq. (18): [alpha_u, alpha_v] = R(psi)^T [A, B]
+        alpha_u = c * A + s * B
+        alpha_v = -s * A + c * B
+        # eq. (15): position error rate from the measured velocities
+        xe_dot = u * c - v * s - ref.x_dot
+        ye_dot = u * s + v * c - ref.y_dot
+        # eq. (27)/(28), bracket derivatives, with x''_fd / y''_fd (corrected)
+        W1, W3 = 1.0 / W, 1.0 / (W * W * W)
+        A_dot = ref.x_ddot - g.k1 * (W1 - W3 * xe * xe) * xe_dot + g.k1 * W3 * xe * ye * ye_dot
+        B_dot = ref.y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
+        # eq. (28): p = -A' sin(psi) + B' cos(psi)
+        p = -A_dot * s + B_dot * c
+        self._geo = (xe, ye, alpha_u, alpha_v)
+        return alpha_u, alpha_v, p
+
+    def step(self, state, ref: Reference):
+        """One control period.  state = (x, y, psi, u, v, r) measured; returns (tau_u, tau_r).
+
+        The returned command already respects the magnitude and rate limits; the
+        inner terms of this step are in `self.terms` for logging.
+        """
+        if not self._started:
+            self._start(state, ref)
+        xp, g, m, dt = self.xp, self.g, self.p, self.dt
+        x, y, psi, u, v, r = state
+
+        # eq. (9): disturbance estimate from the observer state
+        d_hat_u, d_hat_v, d_hat_r = self.observer.estimate(u, v, r)
+        alpha_u, alpha_v, p = self._alpha_and_p(state, ref)
+        xe, ye = self._geo[0], self._geo[1]
+
+        # --- surge ---------------------------------------------------------
+        # eq. (21)-(22): X_u, X_u' replace alpha_u and its derivative
+        X_u, X_u_dot = self.filter_u(alpha_u)
+        u_e = u - alpha_u
+        # eq. (19): s1 = u_e + lambda1 int u_e
+        s1 = u_e + g.lambda1 * self.int_ue
+        d1, d2, d3 = m.damping(u, v, r)
+        # eq. (24), with d_hat_u: tau_u = -d_hat_u - m22 v r + d11 u
+        #                                 + m11 (X_u' - lambda1 u_e - eps1 tanh(s1) - eta1 s1)
+        tau_u = (-d_hat_u - m.m22 * v * r + d1 * u
+                 + m.m11 * (X_u_dot - g.lambda1 * u_e - g.eps1 * xp.tanh(s1) - g.eta1 * s1))
+
+        # --- yaw -----------------------------------------------------------
+        # eq. (29)-(30): X_p, X_p' replace p and its derivative
+        X_p, X_p_dot = self.filter_p(p)
+        # eq. (31): alpha_v' = X_p - r alpha_u
+        alpha_v_dot = X_p - r * alpha_u
+        # v'_f from eq. (3); eq. (35): LVTD gives x1 ~ v'_f and x2 ~ v''_f
+        v_dot_model = self._sway_acceleration(u, v, r)
+        if self.lvtd is not None:
+            v_dot, v_ddot = self.lvtd(v_dot_model)
+        else:
+            v_dot, v_ddot = v_dot_model, (v_dot_model - self.v_dot_prev) / dt
+        self.v_dot_prev = v_dot_model
+        v_e = v - alpha_v
+        v_e_dot = v_dot - alpha_v_dot
+        # eq. (25): s2 = v_e' + lambda2 v_e + lambda3 int v_e
+        s2 = v_e_dot + g.lambda2 * v_e + g.lambda3 * self.int_ve
+        # eq. (34), corrected: r'_d = (-v''_f + X_p' - r X_u' - lambda2 v_e' - lambda3 v_e
+        #                              - eps2 tanh(s2) - eta2 s2) / alpha_u
+        alpha_u_g = xp.floor_abs(alpha_u, self.cfg.alpha_u_min)
+        r_dot_d = (-v_ddot + X_p_dot - r * X_u_dot - g.lambda2 * v_e_dot - g.lambda3 * v_e
+                   - g.eps2 * xp.tanh(s2) - g.eta2 * s2) / alpha_u_g
+        # eq. (36), corrected: tau_r = -d_hat_r - (m11 - m22) u v + d33 r + m33 r'_d
+        tau_r = -d_hat_r - (m.m11 - m.m22) * u * v + d3 * r + m.m33 * r_dot_d
+
+        # --- limits, observer, integrals ----------------------------------
+        tau_u_raw, tau_r_raw = tau_u, tau_r
+        pu, pr = self.tau_prev
+        du, dr = dt * self.lim.dtau_u_max, dt * self.lim.dtau_r_max
+        tau_u = xp.clip(xp.clip(tau_u, pu - du, pu + du), -self.lim.tau_u_max, self.lim.tau_u_max)
+        tau_r = xp.clip(xp.clip(tau_r, pr - dr, pr + dr), -self.lim.tau_r_max, self.lim.tau_r_max)
+        self.tau_prev = (tau_u, tau_r)
+        self.observer.update(u, v, r, tau_u, tau_r)
+        if self.cfg.anti_windup:
+            # conditional integration: hold an integral while its axis is limited
+            self.int_ue = self.int_ue + xp.where(tau_u == tau_u_raw, dt * u_e, 0.0)
+            self.int_ve = self.int_ve + xp.where(tau_r == tau_r_raw, dt * v_e, 0.0)
+        else:
+            self.int_ue = self.int_ue + dt * u_e
+            self.int_ve = self.int_ve + dt * v_e
+
+        self.terms = dict(
+            xe=xe, ye=ye, alpha_u=alpha_u, alpha_v=alpha_v, u_e=u_e, v_e=v_e, s1=s1, s2=s2,
+            X_u=X_u, X_u_dot=X_u_dot, X_p=X_p, X_p_dot=X_p_dot, v_dot=v_dot, v_ddot=v_ddot,
+            r_dot_d=r_dot_d, d_hat_u=d_hat_u, d_hat_v=d_hat_v, d_hat_r=d_hat_r,
+            tau_u_raw=tau_u_raw, tau_r_raw=tau_r_raw)
+        return tau_u, tau_r
+
+    def model_acceleration(self, state, tau):
+        """[u', v', r'] the vessel expects from its own model, command and estimate (eq. 3).
+
+        The leader shares this so followers can differentiate eq. (6) twice.
+        Uses the estimate computed at the start of the last `step`.
+        """
+        x, y, psi, u, v, r = state
+        t = self.terms
+        return body_acceleration(u, v, r, tau[0], tau[1], t["d_hat_u"], t["d_hat_v"], t["d_hat_r"], self.p)

@@ -1,0 +1,67 @@
+"""The formation's control side, assembled from a scenario: one leader, N followers.
+
+`LeaderControl` tracks the reference path; `FollowerControl` tracks eq. (6) from
+the leader's actual pose.  The headless runner and the ROS nodes both call these
+two classes, so a lock-step ROS run computes exactly what the headless run does.
+"""
+from __future__ import annotations
+
+from usv_sim.core.scenario import Scenario, VesselSpec
+
+from .dssmc import ControllerConfig, DSSMCController, Gains
+from .geometry import LeaderState, Reference, follower_reference, leader_state
+from .paths import Circle, Lemniscate, Line, Waypoints
+
+
+def make_path(ref: dict):
+    kind = ref["type"]
+    if kind == "circle":
+        return Circle(ref["radius"], ref["omega"], tuple(ref["center"]), ref["phase"])
+    if kind == "line":
+        return Line(tuple(ref["velocity"]), tuple(ref["start"]))
+    if kind == "lemniscate":
+        return Lemniscate(ref["size"], ref["omega"], tuple(ref["center"]))
+    if kind == "waypoints":
+        return Waypoints(ref["points"], ref["speed"])
+    raise ValueError(f"unknown reference type '{kind}'")
+
+
+def controller_config(scenario: Scenario, lvtd: bool | None = None) -> ControllerConfig:
+    c = scenario.controller
+    return ControllerConfig(observer_bandwidth=tuple(c["observer_bandwidth"]), lvtd_rr=c["lvtd_rr"],
+                            use_lvtd=scenario.lvtd if lvtd is None else lvtd,
+                            alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"])
+
+
+def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None) -> DSSMCController:
+    """The vessel's DSSMC with the scenario's gains and limits and the *nominal* model."""
+    return DSSMCController(Gains(**vessel.gains), vessel.limits, scenario.model,
+                           controller_config(scenario, lvtd), scenario.control_period)
+
+
+class LeaderControl:
+    """The leader: DSSMC on its reference path (eq. 45/46), and its state for the followers."""
+
+    def __init__(self, scenario: Scenario, lvtd: bool | None = None):
+        self.path = make_path(scenario.reference)
+        self.controller = make_controller(scenario, scenario.leader, lvtd)
+
+    def step(self, t: float, state) -> tuple[tuple[float, float], Reference, LeaderState]:
+        """state = (x, y, psi, u, v, r) measured at t [s]; returns (tau, reference, leader state)."""
+        ref = self.path.at(t)
+        tau = self.controller.step(state, ref)
+        # accelerations the leader expects from its model, command and estimate (eq. 3)
+        acc = self.controller.model_acceleration(state, tau)
+        return tau, ref, leader_state(*state, *acc)
+
+
+class FollowerControl:
+    """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader."""
+
+    def __init__(self, scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None):
+        self.offset = vessel.offset
+        self.controller = make_controller(scenario, vessel, lvtd)
+
+    def step(self, state, leader: LeaderState) -> tuple[tuple[float, float], Reference]:
+        ref = follower_reference(leader, *self.offset)
+        return self.controller.step(state, ref), ref

@@ -1,0 +1,59 @@
+"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR]`: the headless runner's command line.
+
+Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table.
+Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from usv_sim.core.plant import DivergenceError
+from usv_sim.core.scenario import ScenarioError, load_scenario
+
+from .core.metrics import summary_table, write_metrics
+from .core.runner import run_headless, write_timeseries_csv
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="simulate", description="Run a formation scenario headless (no ROS).")
+    ap.add_argument("scenario", help="scenario YAML file")
+    lv = ap.add_mutually_exclusive_group()
+    lv.add_argument("--no-lvtd", dest="lvtd", action="store_false", default=None,
+                    help="run without the LVTD (v'' by backward difference)")
+    lv.add_argument("--lvtd", dest="lvtd", action="store_true", help="force the LVTD on")
+    ap.add_argument("--out", default=None, help="output folder (default: runs/<scenario>[_nolvtd]_headless)")
+    ap.add_argument("--quiet", action="store_true", help="print only the summary table")
+    args = ap.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
+    out = Path(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_headless")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"error: --out {out}: cannot create folder: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    try:
+        result = run_headless(scenario, lvtd)
+    except DivergenceError as exc:
+        print(f"error: {args.scenario}: {exc}", file=sys.stderr)
+        return 3
+    wall = time.perf_counter() - t0
+    write_metrics(result.metrics, out / "metrics.json")
+    write_timeseries_csv(result, out / "timeseries.csv")
+    print(summary_table(result.metrics))
+    if not args.quiet:
+        print(f"\n{scenario.duration:g} s simulated in {wall:.2f} s wall "
+              f"({scenario.duration / wall:.0f}x real time); wrote {out}/metrics.json, {out}/timeseries.csv")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

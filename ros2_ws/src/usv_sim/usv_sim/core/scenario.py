@@ -1,0 +1,454 @@
+"""Scenario files: one YAML file describes one formation experiment.
+
+The file format lives here, in the lowest package, because the simulator, the
+leader and every follower read the same file.  `load_scenario` validates the
+whole file before anything runs: an unknown key, a wrong type, NaN/inf, a value
+out of bounds, a missing or duplicate vessel each raise one ScenarioError that
+names the file, the field and the bound.  YAML is read with a safe loader that
+constructs no objects from tags and refuses duplicate keys.
+
+Numbers may be written as YAML numbers or as the strings "pi", "pi/2",
+"-5*pi/12", "0.5*pi" (angles as the paper prints them).  See docs/scenarios.md
+for every field, its unit and its bounds.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .actuator import ActuatorLimits
+from .disturbance import AxisDisturbance, DisturbanceSpec, Sinusoid
+from .model import PARAM_NAMES, VesselParams
+from .plant import MeasurementNoise
+
+
+class ScenarioError(ValueError):
+    """A scenario file is unreadable or invalid; the message names file, field and bound."""
+
+
+# Controller gains (Tables 2 and 4) and their lower bounds: (name, strict, unit).
+# usv_formation.core.dssmc.Gains has the same fields (a test checks it).
+GAIN_BOUNDS = {
+    "k1": (True, "m/s"), "k2": (True, "m/s"), "C": (True, "m^2"),
+    "T1": (True, "s"), "T2": (True, "s"),
+    "lambda1": (False, "1/s"), "lambda2": (True, "1/s"), "lambda3": (False, "1/s^2"),
+    "eta1": (True, "1/s"), "eta2": (True, "1/s"), "eps1": (False, "m/s^2"), "eps2": (False, "m/s^3"),
+}
+LIMIT_NAMES = ("tau_u_max", "tau_r_max", "dtau_u_max", "dtau_r_max")
+STATE_KEYS = ("x", "y", "psi", "u", "v", "r")
+NAME_RE = re.compile(r"^[a-z][a-z0-9_]{0,62}$")
+MIN_SEPARATION_M = 0.5          # two formation slots must be at least this far apart
+MAX_STEPS = 50_000_000          # duration / control_period
+
+
+@dataclass(frozen=True)
+class VesselSpec:
+    name: str
+    role: str                                   # "leader" | "follower"
+    initial: tuple[float, ...]                  # [x, y, psi, u, v, r]
+    gains: dict[str, float]
+    limits: ActuatorLimits
+    disturbance: DisturbanceSpec
+    offset: tuple[float, float] | None = None   # (L_x, L_y) in the leader frame [m]; followers only
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    source: str
+    duration: float                 # [s]
+    control_period: float           # [s]
+    plant_substeps: int
+    seed: int
+    lvtd: bool
+    reference: dict[str, Any]       # leader path: {"type": ..., parameters}
+    model: VesselParams             # nominal model (controllers)
+    plant_error: dict[str, float]   # {"mass": f, "damping": f}: relative, uniform in [-f, f]
+    random_phases: bool
+    noise: MeasurementNoise
+    controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup
+    vessels: tuple[VesselSpec, ...]
+    band_m: float = 0.2             # settling band for the metrics [m]
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.control_period))
+
+    @property
+    def leader(self) -> VesselSpec:
+        return self.vessels[0]
+
+    @property
+    def followers(self) -> tuple[VesselSpec, ...]:
+        return self.vessels[1:]
+
+    def vessel(self, name: str) -> VesselSpec:
+        for v in self.vessels:
+            if v.name == name:
+                return v
+        raise ScenarioError(f"{self.source}: no vessel named '{name}' (vessels: "
+                            f"{', '.join(v.name for v in self.vessels)})")
+
+
+# --- YAML reading -------------------------------------------------------------
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses duplicate mapping keys."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    keys = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in keys:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key '{key}'", key_node.start_mark)
+        keys.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file safely; any problem becomes a ScenarioError naming the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    try:
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        raise ScenarioError(f"{path}: {where}YAML error: {exc.problem or exc.context} "
+                            "(tags that construct objects are never loaded)") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: YAML error: {exc}") from None
+    if data is None:
+        raise ScenarioError(f"{path}: the file is empty")
+    return data
+
+
+# --- field checks ---------------------------------------------------------------
+
+_PI_RE = re.compile(r"^\s*([-+]?\s*(?:\d+(?:\.\d*)?|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$")
+
+
+class _Reader:
+    """Typed access to one mapping of the file, with its dotted path for messages."""
+
+    def __init__(self, source: str, data: Any, path: str):
+        self.source, self.path = source, path
+        if not isinstance(data, dict):
+            self.fail(path, f"must be a mapping, got {type(data).__name__}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def fail(self, field_path: str, msg: str):
+        raise ScenarioError(f"{self.source}: {field_path or '(top level)'}: {msg}")
+
+    def here(self, key) -> str:
+        return f"{self.path}.{key}" if self.path else str(key)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default=...):
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                self.fail(self.here(key), "missing (required)")
+            return default
+        return self.data[key]
+
+    def child(self, key: str, default=...) -> "_Reader":
+        value = self.raw(key, {} if default is ... else default)
+        if value is None:
+            value = {}
+        return _Reader(self.source, value, self.here(key))
+
+    def number(self, key: str, default=..., lo=None, hi=None, lo_strict=False) -> float:
+        return check_number(self.source, self.here(key), self.raw(key, default), lo, hi, lo_strict)
+
+    def integer(self, key: str, default=..., lo=None, hi=None) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(self.here(key), f"must be an integer, got {value!r}")
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            self.fail(self.here(key), f"must be in [{lo}, {hi}], got {value}")
+        return value
+
+    def boolean(self, key: str, default=...) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            self.fail(self.here(key), f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, key: str, default=..., choices=None, pattern=None) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            self.fail(self.here(key), f"must be a string, got {value!r}")
+        if choices is not None and value not in choices:
+            self.fail(self.here(key), f"must be one of {', '.join(choices)}; got '{value}'")
+        if pattern is not None and not pattern.match(value):
+            self.fail(self.here(key), f"must match {pattern.pattern}; got '{value}'")
+        return value
+
+    def vector(self, key: str, n: int, default=..., lo=None, hi=None, lo_strict=False) -> tuple[float, ...]:
+        value = self.raw(key, default)
+        where = self.here(key)
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            self.fail(where, f"must be a list of {n} numbers, got {value!r}")
+        return tuple(check_number(self.source, f"{where}[{i}]", x, lo, hi, lo_strict) for i, x in enumerate(value))
+
+    def done(self) -> None:
+        unknown = [k for k in self.data if k not in self.used]
+        if unknown:
+            known = ", ".join(sorted(self.used)) or "(none)"
+            self.fail(self.here(unknown[0]), f"unknown key (known here: {known})")
+
+
+def check_number(source: str, where: str, value: Any, lo=None, hi=None, lo_strict=False) -> float:
+    """A finite float within bounds, from a YAML number or a 'k*pi/m' string."""
+    if isinstance(value, str):
+        m = _PI_RE.match(value)
+        if not m:
+            raise ScenarioError(f"{source}: {where}: must be a number (or like 'pi/2', '-5*pi/12'), got '{value}'")
+        coeff = m.group(1).replace(" ", "")
+        num = float(coeff) if coeff not in ("", "+", "-") else (-1.0 if coeff == "-" else 1.0)
+        value = num * math.pi / (float(m.group(2)) if m.group(2) else 1.0)
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{source}: {where}: must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f"{source}: {where}: must be finite, got {value}")
+    if lo is not None and (value <= lo if lo_strict else value < lo):
+        raise ScenarioError(f"{source}: {where}: must be {'>' if lo_strict else '>='} {lo:g}, got {value:g}")
+    if hi is not None and value > hi:
+        raise ScenarioError(f"{source}: {where}: must be <= {hi:g}, got {value:g}")
+    return value
+
+
+# --- sections ---------------------------------------------------------------------
+
+def _disturbance(rd: _Reader) -> DisturbanceSpec:
+    axes = {}
+    for axis in ("surge", "sway", "yaw"):
+        if not rd.has(axis):
+            axes[axis] = AxisDisturbance()
+            rd.raw(axis, None)
+            continue
+        ra = rd.child(axis)
+        bias = ra.number("bias", 0.0, lo=-1e4, hi=1e4)
+        terms_raw = ra.raw("terms", [])
+        if not isinstance(terms_raw, list):
+            ra.fail(ra.here("terms"), f"must be a list of {{amplitude, omega, phase}}, got {terms_raw!r}")
+        terms = []
+        for i, t in enumerate(terms_raw):
+            rt = _Reader(rd.source, t, ra.here(f"terms[{i}]"))
+            terms.append(Sinusoid(rt.number("amplitude", lo=-1e4, hi=1e4),
+                                  rt.number("omega", lo=0.0, hi=1e3),
+                                  rt.number("phase", 0.0, lo=-1e3, hi=1e3)))
+            rt.done()
+        ra.done()
+        axes[axis] = AxisDisturbance(bias, tuple(terms))
+    rd.done()
+    return DisturbanceSpec(**axes)
+
+
+def _model(rm: _Reader) -> VesselParams:
+    default = VesselParams()
+    values = {}
+    for name in PARAM_NAMES:
+        strict = name.startswith("m")
+        values[name] = rm.number(name, getattr(default, name), lo=0.0, lo_strict=strict, hi=1e7)
+    rm.done()
+    return VesselParams(**values)
+
+
+def _reference(rr: _Reader) -> dict[str, Any]:
+    kind = rr.string("type", choices=("circle", "line", "lemniscate", "waypoints"))
+    ref: dict[str, Any] = {"type": kind}
+    if kind == "circle":
+        ref["radius"] = rr.number("radius", 20.0, lo=0.0, lo_strict=True, hi=1e5)
+        ref["omega"] = rr.number("omega", 0.05, lo=-10.0, hi=10.0)
+        ref["center"] = rr.vector("center", 2, [0.0, 0.0], lo=-1e6, hi=1e6)
+        ref["phase"] = rr.number("phase", 0.0, lo=-1e3, hi=1e3)
+    elif kind == "line":
+        ref["velocity"] = rr.vector("velocity", 2, [0.5, 0.25], lo=-20.0, hi=20.0)
+        ref["start"] = rr.vector("start", 2, [0.0, 0.0], lo=-1e6, hi=1e6)
+    elif kind == "lemniscate":
+        ref["size"] = rr.number("size", 20.0, lo=0.0, lo_strict=True, hi=1e5)
+        ref["omega"] = rr.number("omega", 0.04, lo=0.0, lo_strict=True, hi=10.0)
+        ref["center"] = rr.vector("center", 2, [0.0, 0.0], lo=-1e6, hi=1e6)
+    else:
+        pts = rr.raw("points")
+        if not isinstance(pts, list) or len(pts) < 2:
+            rr.fail(rr.here("points"), f"must be a list of at least 2 [x, y] points, got {pts!r}")
+        ref["points"] = []
+        for i, pt in enumerate(pts):
+            if not isinstance(pt, list) or len(pt) != 2:
+                rr.fail(rr.here(f"points[{i}]"), f"must be [x, y], got {pt!r}")
+            ref["points"].append([check_number(rr.source, rr.here(f"points[{i}][{j}]"), c, -1e6, 1e6)
+                                  for j, c in enumerate(pt)])
+        for i in range(1, len(ref["points"])):
+            if ref["points"][i] == ref["points"][i - 1]:
+                rr.fail(rr.here(f"points[{i}]"), "repeats the previous point (consecutive points must differ)")
+        ref["speed"] = rr.number("speed", 0.5, lo=0.0, lo_strict=True, hi=20.0)
+    rr.done()
+    return ref
+
+
+def _gains(rg: _Reader, defaults: dict[str, float]) -> dict[str, float]:
+    gains = {}
+    for name, (strict, unit) in GAIN_BOUNDS.items():
+        default = defaults.get(name, ...)
+        gains[name] = rg.number(name, default, lo=0.0, lo_strict=strict, hi=1e6)
+    rg.done()
+    return gains
+
+
+def _limits(rl: _Reader, defaults: dict[str, float]) -> ActuatorLimits:
+    values = [rl.number(n, defaults.get(n, ...), lo=0.0, lo_strict=True, hi=1e7) for n in LIMIT_NAMES]
+    rl.done()
+    return ActuatorLimits(*values)
+
+
+def _offset(ro: _Reader) -> tuple[float, float]:
+    polar, cart = ro.has("L") or ro.has("theta"), ro.has("L_x") or ro.has("L_y")
+    if polar == cart:
+        ro.fail(ro.path, "give either {L, theta} or {L_x, L_y}")
+    if polar:
+        L = ro.number("L", lo=0.0, lo_strict=True, hi=1e4)
+        theta = ro.number("theta", lo=-2 * math.pi, hi=2 * math.pi)
+        # L_x = -L cos(theta), L_y = L sin(theta): usv_formation.core.geometry.offset_from_polar
+        off = (-L * math.cos(theta), L * math.sin(theta))
+    else:
+        off = (ro.number("L_x", lo=-1e4, hi=1e4), ro.number("L_y", lo=-1e4, hi=1e4))
+    ro.done()
+    return off
+
+
+def _raw_mapping(top: _Reader, key: str) -> dict:
+    value = top.raw(key, {})
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        top.fail(top.here(key), f"must be a mapping, got {type(value).__name__}")
+    return value
+
+
+def parse_scenario(data: Any, source: str) -> Scenario:
+    """Validate already-parsed YAML data; `source` names the file in messages."""
+    top = _Reader(source, data, "")
+    name = top.string("name", pattern=re.compile(r"^[A-Za-z0-9_.-]{1,64}$"))
+    duration = top.number("duration", lo=0.0, lo_strict=True, hi=1e7)
+    dt = top.number("control_period", lo=0.0, lo_strict=True, hi=1.0)
+    if duration / dt > MAX_STEPS:
+        top.fail("duration", f"duration / control_period must be <= {MAX_STEPS}, got {duration / dt:.0f}")
+    if duration < dt:
+        top.fail("duration", f"must be >= control_period ({dt:g} s), got {duration:g}")
+    substeps = top.integer("plant_substeps", 1, lo=1, hi=1000)
+    seed = top.integer("seed", 0, lo=0, hi=2**63 - 1)
+    lvtd = top.boolean("lvtd", True)
+    band = top.number("band_m", 0.2, lo=0.0, lo_strict=True, hi=1e3)
+    reference = _reference(top.child("reference"))
+    model = _model(top.child("model", {}))
+
+    rpe = top.child("plant_error", {})
+    plant_error = {"mass": rpe.number("mass", 0.0, lo=0.0, hi=0.9),
+                   "damping": rpe.number("damping", 0.0, lo=0.0, hi=0.9)}
+    rpe.done()
+
+    rn = top.child("noise", {})
+    noise = MeasurementNoise(**{k: rn.number(k, 0.0, lo=0.0, hi=100.0)
+                                for k in ("position", "heading", "surge", "sway", "yaw_rate")})
+    rn.done()
+
+    rc = top.child("controller", {})
+    controller = {
+        "observer_bandwidth": rc.vector("observer_bandwidth", 3, [10.0, 10.0, 10.0], lo=0.0, lo_strict=True, hi=1e4),
+        "lvtd_rr": rc.number("lvtd_rr", 30.0, lo=0.0, lo_strict=True, hi=1e4),
+        "alpha_u_min": rc.number("alpha_u_min", 0.1, lo=0.0, lo_strict=True, hi=10.0),
+        "anti_windup": rc.boolean("anti_windup", False),
+    }
+    rc.done()
+    if controller["lvtd_rr"] * dt >= 1.0:
+        top.fail("controller.lvtd_rr", f"lvtd_rr * control_period must be < 1 (LVTD stability), "
+                                       f"got {controller['lvtd_rr']:g} * {dt:g}")
+
+    rdist = top.child("disturbance", {})
+    random_phases = rdist.boolean("random_phases", False)
+    if rdist.data:
+        # the disturbance section holds the axes plus random_phases
+        axes = {k: v for k, v in rdist.data.items() if k != "random_phases"}
+        disturbance = _disturbance(_Reader(source, axes, "disturbance"))
+    else:
+        disturbance = DisturbanceSpec()
+
+    default_gains = _raw_mapping(top, "default_gains")
+    default_limits = _raw_mapping(top, "default_limits")
+    if default_gains:
+        _gains(_Reader(source, {k: v for k, v in default_gains.items()}, "default_gains"),
+               {k: 1.0 for k in GAIN_BOUNDS})  # checks types and bounds of the defaults
+    if default_limits:
+        _limits(_Reader(source, default_limits, "default_limits"), {k: 1.0 for k in LIMIT_NAMES})
+
+    raw_vessels = top.raw("vessels")
+    if not isinstance(raw_vessels, list) or len(raw_vessels) < 1:
+        top.fail("vessels", f"must be a non-empty list of vessels, got {raw_vessels!r}")
+    vessels, names = [], set()
+    for i, raw in enumerate(raw_vessels):
+        rv = _Reader(source, raw, f"vessels[{i}]")
+        vname = rv.string("name", pattern=NAME_RE)
+        if vname in names:
+            rv.fail(rv.here("name"), f"duplicate vessel name '{vname}'")
+        names.add(vname)
+        role = rv.string("role", choices=("leader", "follower"))
+        if (i == 0) != (role == "leader"):
+            rv.fail(rv.here("role"), "the first vessel must be the leader, and only the first")
+        ri = rv.child("initial")
+        initial = tuple(ri.number(k, 0.0, lo=-1e6, hi=1e6) for k in STATE_KEYS)
+        ri.done()
+        gains = _gains(rv.child("gains", {}), default_gains)
+        limits = _limits(rv.child("limits", {}), default_limits)
+        vdist = _disturbance(rv.child("disturbance")) if rv.has("disturbance") else disturbance
+        offset = None
+        if role == "follower":
+            offset = _offset(rv.child("offset"))
+        elif rv.has("offset"):
+            rv.fail(rv.here("offset"), "only followers have a formation offset")
+        rv.done()
+        vessels.append(VesselSpec(vname, role, initial, gains, limits, vdist, offset))
+    if len(vessels) < 2:
+        top.fail("vessels", "needs a leader and at least one follower")
+
+    slots = [("leader", (0.0, 0.0))] + [(v.name, v.offset) for v in vessels[1:]]
+    for a in range(len(slots)):
+        for b in range(a + 1, len(slots)):
+            dist = math.dist(slots[a][1], slots[b][1])
+            if dist < MIN_SEPARATION_M:
+                idx = b
+                top.fail(f"vessels[{idx}].offset",
+                         f"puts '{slots[b][0]}' {dist:.3f} m from '{slots[a][0]}' in the formation; "
+                         f"slots must be >= {MIN_SEPARATION_M} m apart")
+    top.done()
+    return Scenario(name=name, source=source, duration=duration, control_period=dt, plant_substeps=substeps,
+                    seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
+                    random_phases=random_phases, noise=noise, controller=controller,
+                    vessels=tuple(vessels), band_m=band)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raises ScenarioError with file, field and bound."""
+    return parse_scenario(read_yaml(path), str(path))

@@ -1,0 +1,67 @@
+"""Build the simulated fleet of a scenario: true plant parameters, disturbances, noise.
+
+Randomness is drawn from one seed (`scenario.seed`), split into independent
+streams, so a scenario and its seed fix every number of a run:
+  stream 0: plant parameter error   stream 1: disturbance phases   stream 2: sensor noise
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .disturbance import FleetDisturbance
+from .model import PSI, VesselParams
+from .plant import FleetPlant
+from .scenario import Scenario
+
+
+def rng_streams(seed: int, n: int = 3) -> list[np.random.Generator]:
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(n)]
+
+
+def true_params(scenario: Scenario, rng: np.random.Generator) -> list[VesselParams]:
+    """The plant's parameters: nominal, or each mass and damping coefficient scaled by 1 + U(-f, f)."""
+    fm, fd = scenario.plant_error["mass"], scenario.plant_error["damping"]
+    out = []
+    for _ in scenario.vessels:
+        mass = 1.0 + rng.uniform(-fm, fm, 3) if fm > 0 else np.ones(3)
+        damp = 1.0 + rng.uniform(-fd, fd, 6) if fd > 0 else np.ones(6)
+        out.append(scenario.model.scaled(mass, damp))
+    return out
+
+
+def build_plant(scenario: Scenario) -> FleetPlant:
+    r_params, r_phase, r_noise = rng_streams(scenario.seed)
+    specs = [v.disturbance for v in scenario.vessels]
+    if scenario.random_phases:
+        specs = [s.with_random_phases(r_phase) for s in specs]
+    return FleetPlant(
+        names=[v.name for v in scenario.vessels],
+        x0=np.array([v.initial for v in scenario.vessels]),
+        params=true_params(scenario, r_params),
+        limits=[v.limits for v in scenario.vessels],
+        disturbance=FleetDisturbance(specs),
+        dt=scenario.control_period, substeps=scenario.plant_substeps,
+        noise=scenario.noise, noise_seed=int(r_noise.integers(2**63)))
+
+
+def yaw_to_quaternion(psi: float) -> tuple[float, float]:
+    """Heading [rad] -> (q_z, q_w) of the rotation about z (REP-103, ENU world frame)."""
+    return math.sin(0.5 * psi), math.cos(0.5 * psi)
+
+
+def quaternion_to_yaw(q_z: float, q_w: float) -> float:
+    """(q_z, q_w) -> heading in (-pi, pi]."""
+    return 2.0 * math.atan2(q_z, q_w)
+
+
+def as_measured(state_row) -> tuple[float, ...]:
+    """A vessel's state as a controller receives it over odometry: heading via a quaternion.
+
+    The ROS simulator publishes the quaternion and controllers decode it; the
+    headless runner passes states through here so both see bit-identical numbers.
+    """
+    s = [float(v) for v in state_row]
+    s[PSI] = quaternion_to_yaw(*yaw_to_quaternion(s[PSI]))
+    return tuple(s)

@@ -1,0 +1,13 @@
+# Sourced by the other scripts: run set-up, then enter the venv and the colcon overlay.
+# Usage (from a script): source "$(dirname "$0")/env.sh"
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$ROOT/scripts/setup.sh"
+# shellcheck disable=SC1091
+source "$ROOT/.venv/bin/activate"
+# colcon's setup.bash reads unset variables; relax nounset while sourcing it.
+case $- in *u*) _usv_nounset=1; set +u ;; *) _usv_nounset=0 ;; esac
+# shellcheck disable=SC1091
+source "$ROOT/ros2_ws/install/setup.bash"
+[ "$_usv_nounset" = 1 ] && set -u
+unset _usv_nounset
+export PYTHONDONTWRITEBYTECODE=1
