@@ -93,7 +93,8 @@ class _ScalarMath:
 
 
 class _ArrayMath:
-    sin, cos, tanh, sqrt, clip, where = np.sin, np.cos, np.tanh, np.sqrt, np.clip, np.where
+    sin, cos, tanh, sqrt = np.sin, np.cos, np.tanh, np.sqrt
+    clip, where = staticmethod(np.clip), staticmethod(np.where)
 
     @staticmethod
     def floor_abs(a, floor):
@@ -224,7 +225,7 @@ class DSSMCController:
         tau_u = xp.clip(xp.clip(tau_u, pu - du, pu + du), -self.lim.tau_u_max, self.lim.tau_u_max)
         tau_r = xp.clip(xp.clip(tau_r, pr - dr, pr + dr), -self.lim.tau_r_max, self.lim.tau_r_max)
         self.tau_prev = (tau_u, tau_r)
-        self.observer.update(u, v, r, tau_u, tau_r)
+        self.observer.apply(u, v, r, tau_u, tau_r)
         if self.cfg.anti_windup:
             # conditional integration: hold an integral while its axis is limited
             self.int_ue = self.int_ue + xp.where(tau_u == tau_u_raw, dt * u_e, 0.0)

@@ -449,6 +449,35 @@ def parse_scenario(data: Any, source: str) -> Scenario:
                     vessels=tuple(vessels), band_m=band)
 
 
+def _merge(base: Any, over: Any) -> Any:
+    """Deep merge of mappings; anything else in `over` replaces the base value."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+def read_scenario_data(path: str | Path, _seen: tuple[str, ...] = ()) -> Any:
+    """YAML data of a scenario file, with `base: other.yaml` resolved (path relative to the file).
+
+    The file's own keys are merged over its base's: mappings key by key, lists and
+    values replaced whole.
+    """
+    path = Path(path)
+    data = read_yaml(path)
+    if not isinstance(data, dict) or "base" not in data:
+        return data
+    base = data.pop("base")
+    if not isinstance(base, str) or not base:
+        raise ScenarioError(f"{path}: base: must be the path of another scenario file, got {base!r}")
+    base_path = (path.parent / base).resolve()
+    if str(base_path) in _seen or base_path == path.resolve():
+        raise ScenarioError(f"{path}: base: '{base}' includes itself (cycle)")
+    return _merge(read_scenario_data(base_path, _seen + (str(path.resolve()),)), data)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; raises ScenarioError with file, field and bound."""
-    return parse_scenario(read_yaml(path), str(path))
+    return parse_scenario(read_scenario_data(path), str(path))

@@ -1,0 +1,72 @@
+"""Plant model eq. (1)-(3) and the RK4 integrator against hand-computed references."""
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from usv_sim.core.actuator import ActuatorLimits, limit_command
+from usv_sim.core.model import VesselParams, body_acceleration, dynamics, rk4_step, stack_params
+
+P = VesselParams()
+
+
+def test_paper_default_parameters():
+    assert (P.m11, P.m22, P.m33) == (25.8, 33.8, 2.76)
+    assert P.damping(2.0, -1.0, 0.5) == (12 + 2.5 * 2, 17 + 4.5 * 1, 0.5 + 0.1 * 0.5)
+
+
+def test_dynamics_matches_eq3_by_hand():
+    x = np.array([1.0, 2.0, 0.3, 1.2, -0.4, 0.2])
+    tau, d = np.array([10.0, 2.0]), np.array([1.0, 0.5, -0.3])
+    u, v, r, psi = 1.2, -0.4, 0.2, 0.3
+    d1, d2, d3 = 12 + 2.5 * u, 17 + 4.5 * abs(v), 0.5 + 0.1 * r
+    expected = [u * math.cos(psi) - v * math.sin(psi), u * math.sin(psi) + v * math.cos(psi), r,
+                (33.8 / 25.8) * v * r - d1 / 25.8 * u + 10 / 25.8 + 1 / 25.8,
+                -(25.8 / 33.8) * u * r - d2 / 33.8 * v + 0.5 / 33.8,
+                (25.8 - 33.8) / 2.76 * u * v - d3 / 2.76 * r + 2 / 2.76 - 0.3 / 2.76]
+    x_copy = x.copy()
+    assert_allclose(dynamics(0.0, x, tau, d, P), expected, rtol=1e-14)
+    assert_allclose(x, x_copy)   # inputs untouched
+
+
+def test_body_acceleration_equals_M_inverse_of_forces():
+    """M v' = tau + d - C(v) v - D(v) v with the matrices of eq. (2)."""
+    u, v, r = 0.7, 0.2, -0.3
+    tau, d = np.array([5.0, 0.0, -1.0]), np.array([0.4, -0.2, 0.1])
+    M = np.diag([P.m11, P.m22, P.m33])
+    C = np.array([[0, 0, -P.m22 * v], [0, 0, P.m11 * u], [P.m22 * v, -P.m11 * u, 0]])
+    D = np.diag(P.damping(u, v, r))
+    nu = np.array([u, v, r])
+    expected = np.linalg.solve(M, tau + d - C @ nu - D @ nu)
+    assert_allclose(body_acceleration(u, v, r, tau[0], tau[2], *d, P), expected, rtol=1e-13)
+
+
+def test_rk4_decay_matches_exponential():
+    """Pure surge with linear damping only: u(t) = u0 exp(-d11 t / m11)."""
+    p = VesselParams(d11_abs=0.0)
+    x = np.array([0.0, 0.0, 0.0, 2.0, 0.0, 0.0])
+    h, n = 0.01, 500
+    for k in range(n):
+        x = rk4_step(dynamics, k * h, x, h, np.zeros(2), np.zeros(3), p)
+    u_exact = 2.0 * math.exp(-p.d11 / p.m11 * n * h)
+    x_exact = 2.0 * p.m11 / p.d11 * (1 - math.exp(-p.d11 / p.m11 * n * h))
+    assert_allclose([x[3], x[0]], [u_exact, x_exact], rtol=1e-9)
+
+
+def test_fleet_vectorised_equals_one_by_one():
+    rng = np.random.default_rng(1)
+    xs, taus, ds = rng.normal(size=(4, 6)), rng.normal(size=(4, 2)), rng.normal(size=(4, 3))
+    params = [P.scaled(1 + 0.1 * i, 1 - 0.05 * i) for i in range(4)]
+    fleet = dynamics(0.0, xs, taus, ds, stack_params(params))
+    for i in range(4):
+        assert_allclose(fleet[i], dynamics(0.0, xs[i], taus[i], ds[i], params[i]), rtol=1e-14)
+
+
+def test_limit_command_saturates_and_rate_limits():
+    lim = ActuatorLimits(30.0, 20.0, 150.0, 100.0)
+    # rate: at most 1.5 N and 1 N m per 0.01 s
+    assert_allclose(limit_command(100.0, -100.0, 0.0, 0.0, lim, 0.01), (1.5, -1.0))
+    # magnitude, starting next to the bound
+    assert_allclose(limit_command(100.0, 100.0, 29.9, 19.9, lim, 0.01), (30.0, 20.0))
+    # within both: unchanged
+    assert_allclose(limit_command(10.5, 5.2, 10.0, 5.0, lim, 0.01), (10.5, 5.2))
