@@ -20,8 +20,9 @@ Derived forms used where the printed equations carry slips (paper-notes.md):
   eq. (32)/(34) use r X'_u (not r X_p) and -v''_f (not -v'_f);
   eq. (36) Coriolis term is -(m11 - m22) u v.
 Choices the paper leaves open (documented in docs/method.md):
-  v'_f is eq. (3) with the measured state, nominal parameters and no sway
-  disturbance term (sway is not compensated); "without LVTD" uses that v'_f and
+  v'_f is eq. (3) with the measured state, nominal parameters and, by default, no
+  sway disturbance term (sway is not compensated; `sway_estimate_in_vdot` adds
+  the observer's d_hat_v); "without LVTD" uses that v'_f and
   its backward difference as v''_f; |alpha_u| in eq. (34) is floored at
   alpha_u_min, keeping its sign.
 
@@ -72,7 +73,8 @@ class ControllerConfig:
     lvtd_rr: float = 30.0            # LVTD parameter rr [1/s], eq. (35)
     use_lvtd: bool = True            # False: v'_f from eq. (3), v''_f its backward difference
     alpha_u_min: float = 0.1         # floor on |alpha_u| in eq. (34) [m/s]
-    anti_windup: bool = True         # hold the integrals of eq. (19)/(25) while the command saturates
+    anti_windup: bool = False        # hold the integrals of eq. (19)/(25) while the command saturates
+    sway_estimate_in_vdot: bool = False   # include d_hat_v in v'_f (eq. 3, row 5); the paper leaves sway uncompensated
 
 
 class _ScalarMath:
@@ -130,15 +132,16 @@ class DSSMCController:
         alpha_u, _, p = self._alpha_and_p(state, ref)
         self.filter_u.reset(alpha_u)     # X_u(0) = alpha_u(0), eq. (21)
         self.filter_p.reset(p)           # X_p(0) = p(0), eq. (29)
-        v_dot0 = self._sway_acceleration(u, v, r)
+        v_dot0 = self._sway_acceleration(u, v, r, 0.0 * u)
         if self.lvtd is not None:
             self.lvtd.reset(v_dot0)
         self.v_dot_prev = v_dot0
         self._started = True
 
-    def _sway_acceleration(self, u, v, r):
-        """v'_f from eq. (3), row 5, nominal model, sway disturbance not compensated."""
-        return body_acceleration(u, v, r, 0.0, 0.0, 0.0, 0.0, 0.0, self.p)[1]
+    def _sway_acceleration(self, u, v, r, d_hat_v):
+        """v'_f from eq. (3), row 5, nominal model; d_hat_v only with sway_estimate_in_vdot."""
+        d_v = d_hat_v if self.cfg.sway_estimate_in_vdot else 0.0
+        return body_acceleration(u, v, r, 0.0, 0.0, 0.0, d_v, 0.0, self.p)[1]
 
     def _alpha_and_p(self, state, ref: Reference):
         """Virtual velocities, eq. (18), and the intermediate quantity p, eq. (28) corrected."""
@@ -200,7 +203,7 @@ class DSSMCController:
         # eq. (31): alpha_v' = X_p - r alpha_u
         alpha_v_dot = X_p - r * alpha_u
         # v'_f from eq. (3); eq. (35): LVTD gives x1 ~ v'_f and x2 ~ v''_f
-        v_dot_model = self._sway_acceleration(u, v, r)
+        v_dot_model = self._sway_acceleration(u, v, r, d_hat_v)
         if self.lvtd is not None:
             v_dot, v_ddot = self.lvtd(v_dot_model)
         else:

@@ -30,7 +30,8 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None) -> Controlle
     c = scenario.controller
     return ControllerConfig(observer_bandwidth=tuple(c["observer_bandwidth"]), lvtd_rr=c["lvtd_rr"],
                             use_lvtd=scenario.lvtd if lvtd is None else lvtd,
-                            alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"])
+                            alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"],
+                            sway_estimate_in_vdot=c["sway_estimate_in_vdot"])
 
 
 def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None) -> DSSMCController:

@@ -71,7 +71,7 @@ class Scenario:
     plant_error: dict[str, float]   # {"mass": f, "damping": f}: relative, uniform in [-f, f]
     random_phases: bool
     noise: MeasurementNoise
-    controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup
+    controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup, sway_estimate_in_vdot
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
     extra: dict[str, Any] = field(default_factory=dict)
@@ -130,8 +130,10 @@ def read_yaml(path: str | Path) -> Any:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        raise ScenarioError(f"{path}: {where}YAML error: {exc.problem or exc.context} "
-                            "(tags that construct objects are never loaded)") from None
+        problem = str(exc.problem or exc.context)
+        if "constructor for the tag" in problem:
+            problem += " (YAML tags that construct objects are never loaded)"
+        raise ScenarioError(f"{path}: {where}YAML error: {problem}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: YAML error: {exc}") from None
     if data is None:
@@ -381,6 +383,7 @@ def parse_scenario(data: Any, source: str) -> Scenario:
         "lvtd_rr": rc.number("lvtd_rr", 30.0, lo=0.0, lo_strict=True, hi=1e4),
         "alpha_u_min": rc.number("alpha_u_min", 0.1, lo=0.0, lo_strict=True, hi=10.0),
         "anti_windup": rc.boolean("anti_windup", False),
+        "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", False),
     }
     rc.done()
     if controller["lvtd_rr"] * dt >= 1.0:

@@ -1,0 +1,141 @@
+"""`reproduce [--out DIR] [--sweeps]`: both paper cases, with and without LVTD, clean and
+with sensor noise, through the headless core; writes DIR/<run>/metrics.json and
+DIR/comparison.md (the tables in docs/reproduction.md), and prints it.  `--sweeps`
+adds a control-period sweep and a sensor-noise sweep.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from usv_sim.core.scenario import ScenarioError, load_scenario
+
+from .core.metrics import write_metrics
+from .core.runner import run_headless
+
+CASES = [
+    # (scenario file, paper's claim for the LVTD's benefit)
+    ("circle_parallel", "settles 5-10 s sooner, ~15 cm less steady error"),
+    ("straight_triangle", "settles 50-60 s sooner, ~15 cm less steady error"),
+]
+PAPER_SETTLING = "10-30 s"
+
+
+def _settle(m, s):
+    """Settling time, or 'never' when the error was outside the band at the last sample."""
+    return "never" if s >= m["duration_s"] - 1.5 * m["control_period_s"] else f"{s:.1f}"
+
+
+def _row(name, lvtd, m):
+    vs = m["vessels"]
+    followers = [v for v in vs.values() if v["role"] == "follower"]
+    tv = sum(v["tau_r_total_variation"] for v in vs.values())
+    return (f"| {name} | {'on' if lvtd else 'off'} | {_settle(m, vs['leader']['settling_time_s'])} | "
+            f"{_settle(m, max(v['settling_time_s'] for v in followers))} | "
+            f"{_settle(m, m['formation']['settling_time_s'])} | "
+            f"{m['formation']['steady_rms_error_m'] * 100:.1f} | {max(v['steady_max_error_m'] for v in vs.values()) * 100:.1f} | "
+            f"{tv:.0f} |")
+
+
+def comparison(results: dict) -> str:
+    lines = ["| scenario | LVTD | leader settle [s] | followers settle [s] | formation settle [s] | "
+             "formation steady RMS [cm] | steady max [cm] | sum TV(tau_r) [N m] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for (name, lvtd), m in results.items():
+        lines.append(_row(name, lvtd, m))
+    lines += ["", "LVTD benefit (off minus on), against the paper's claim:", "",
+              "| scenario | settling sooner by [s] | steady RMS smaller by [cm] | paper claims |", "|---|---|---|---|"]
+    for base, claim in CASES:
+        for name in (base, f"{base}_noise", f"{base}_sway_ff"):
+            if (name, True) in results:
+                on, off = results[name, True]["formation"], results[name, False]["formation"]
+                never_on = _settle(results[name, True], on["settling_time_s"]) == "never"
+                never_off = _settle(results[name, False], off["settling_time_s"]) == "never"
+                sooner = ("n/a (neither settles)" if never_on and never_off else
+                          "n/a (only without LVTD it never settles)" if never_off else
+                          "n/a (only with LVTD it never settles)" if never_on else
+                          f"{off['settling_time_s'] - on['settling_time_s']:.1f}")
+                lines.append(f"| {name} | {sooner} | "
+                             f"{(off['steady_rms_error_m'] - on['steady_rms_error_m']) * 100:.1f} | "
+                             f"{claim if name == base else '(beyond the paper)'} |")
+    return "\n".join(lines) + "\n"
+
+
+NOISE_FULL = {"position": 0.02, "heading": 0.005, "surge": 0.01, "sway": 0.01, "yaw_rate": 0.005}
+NOISE_SCALES = (0.1, 0.25, 0.5, 1.0)
+PERIODS = (0.01, 0.02, 0.05, 0.1)
+
+
+def period_sweep(scenarios: dict) -> str:
+    """Control period h, with rr = min(30, 0.9 / h) so that the LVTD keeps rr h < 1."""
+    lines = ["| control period [s] | LVTD rr [1/s] | " + " | ".join(
+        f"{n}: settle [s] / RMS [cm]" for n in scenarios) + " |", "|---" * (2 + len(scenarios)) + "|"]
+    for h in PERIODS:
+        rr = min(30.0, 0.9 / h)
+        cells = []
+        for s in scenarios.values():
+            v = dataclasses.replace(s, control_period=h, controller={**s.controller, "lvtd_rr": rr})
+            m = run_headless(v).metrics
+            cells.append(f"{_settle(m, m['formation']['settling_time_s'])} / "
+                         f"{m['formation']['steady_rms_error_m'] * 100:.1f}")
+        lines.append(f"| {h:g} | {rr:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def noise_sweep(scenarios: dict) -> str:
+    """Sensor noise scaled from NOISE_FULL; formation steady RMS with and without LVTD."""
+    from usv_sim.core.plant import MeasurementNoise
+    lines = ["| noise scale | position / heading / velocity std | " + " | ".join(
+        f"{n}: RMS [cm] LVTD on / off" for n in scenarios) + " |", "|---" * (2 + len(scenarios)) + "|"]
+    for k in NOISE_SCALES:
+        noise = MeasurementNoise(**{key: val * k for key, val in NOISE_FULL.items()})
+        cells = []
+        for s in scenarios.values():
+            v = dataclasses.replace(s, noise=noise, seed=1)
+            on, off = (run_headless(v, lv).metrics["formation"]["steady_rms_error_m"] for lv in (True, False))
+            cells.append(f"{on * 100:.1f} / {off * 100:.1f}")
+        lines.append(f"| {k:g} | {noise.position:g} m / {noise.heading:g} rad / {noise.surge:g} m/s | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="reproduce", description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="runs/reproduction", help="output folder")
+    ap.add_argument("--scenarios", default="scenarios", help="folder with the scenario files")
+    ap.add_argument("--sweeps", action="store_true", help="add the control-period and noise sweeps (slow)")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    results = {}
+    for base, _ in CASES:
+        for name in (base, f"{base}_noise", f"{base}_sway_ff"):
+            try:
+                scenario = load_scenario(Path(args.scenarios) / f"{name}.yaml")
+            except ScenarioError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+            for lvtd in (True, False):
+                result = run_headless(scenario, lvtd)
+                run_dir = out / f"{name}{'' if lvtd else '_nolvtd'}"
+                run_dir.mkdir(parents=True, exist_ok=True)
+                write_metrics(result.metrics, run_dir / "metrics.json")
+                results[name, lvtd] = result.metrics
+                print(f"  {name:<26} lvtd={'on ' if lvtd else 'off'} formation settle "
+                      f"{result.metrics['formation']['settling_time_s']:6.1f} s, steady RMS "
+                      f"{result.metrics['formation']['steady_rms_error_m']:.4f} m", file=sys.stderr)
+    table = comparison(results)
+    if args.sweeps:
+        bases = {b: load_scenario(Path(args.scenarios) / f"{b}.yaml") for b, _ in CASES}
+        print("  sweeps ...", file=sys.stderr)
+        table += "\nControl period sweep (LVTD on):\n\n" + period_sweep(bases)
+        table += "\nSensor noise sweep (seed 1; scale 1 = " + ", ".join(
+            f"{k} {v:g}" for k, v in NOISE_FULL.items()) + "):\n\n" + noise_sweep(bases)
+    (out / "comparison.md").write_text(table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The whole test suite, with all set-up done first (fresh machine included):
+#   scripts/test.sh [pytest args...]
+# Tests that start ROS nodes pick their own ROS_DOMAIN_ID and localhost-only discovery.
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$ROOT"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+set +e
+python -m pytest -q -p no:cacheprovider --timeout=600 tests "$@"
+rc=$?
+set -e
+if [ "$rc" -eq 5 ]; then
+  echo "error: pytest collected no tests" >&2
+  exit 1
+fi
+exit "$rc"
