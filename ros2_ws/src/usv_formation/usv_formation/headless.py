@@ -13,7 +13,7 @@ from pathlib import Path
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
 
-from .core.metrics import summary_table, write_metrics
+from usv_sim.core.metrics import summary_table, write_metrics
 from .core.runner import run_headless, write_timeseries_csv
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
 
-from .core.metrics import write_metrics
+from usv_sim.core.metrics import write_metrics
 from .core.runner import run_headless
 
 CASES = [

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_sim.core.metrics import MetricsAccumulator
 from usv_sim.core.model import STATE_NAMES
 from usv_sim.core.scenario import Scenario
-from usv_sim.core.world import as_measured, build_plant
+from usv_sim.core.world import as_measured, build_plant, heading_roundtrip
 
 from .formation import FollowerControl, LeaderControl
-from .metrics import run_metrics
 
 SERIES = STATE_NAMES + ("x_d", "y_d", "tau_u", "tau_r", "d_hat_u", "d_hat_v", "d_hat_r", "d_u", "d_v", "d_r", "err")
 
@@ -52,6 +52,8 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
         log[k, :, c_d:c_d + 3] = plant.true_disturbance()
         s0 = as_measured(measured[0])
         tau[0], ref, lstate = leader.step(t, s0)
+        # the followers receive the leader's heading through a quaternion, as over ROS
+        lstate = lstate._replace(psi=heading_roundtrip(lstate.psi))
         refs = [ref]
         terms = [leader.controller.terms]
         for i, f in enumerate(followers, start=1):
@@ -63,13 +65,11 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
             log[k, i, c_dhat:c_dhat + 3] = terms[i]["d_hat_u"], terms[i]["d_hat_v"], terms[i]["d_hat_r"]
         log[k, :, c_tau:c_tau + 2] = plant.step(tau)
     log[:, :, c_err] = np.hypot(log[:, :, 0] - log[:, :, c_xd], log[:, :, 1] - log[:, :, c_xd + 1])
-    t = np.arange(K) * h
-    names = [v.name for v in scenario.vessels]
-    metrics = run_metrics(scenario.name, use_lvtd, K * h, h, scenario.band_m, t,
-                          {v.name: v.role for v in scenario.vessels},
-                          {nm: log[:, i, c_err] for i, nm in enumerate(names)},
-                          {nm: log[:, i, c_tau:c_tau + 2] for i, nm in enumerate(names)})
-    return RunResult(scenario, use_lvtd, t, log, metrics)
+    acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
+                             h, scenario.band_m)
+    for k in range(K):
+        acc.add(log[k, :, c_err], log[k, :, c_tau:c_tau + 2])
+    return RunResult(scenario, use_lvtd, np.arange(K) * h, log, acc.result(scenario.name, use_lvtd))
 
 
 def write_timeseries_csv(result: RunResult, path) -> None:

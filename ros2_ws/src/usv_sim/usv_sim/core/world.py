@@ -56,6 +56,11 @@ def quaternion_to_yaw(q_z: float, q_w: float) -> float:
     return 2.0 * math.atan2(q_z, q_w)
 
 
+def heading_roundtrip(psi: float) -> float:
+    """A heading as it arrives after a trip through a quaternion message."""
+    return quaternion_to_yaw(*yaw_to_quaternion(psi))
+
+
 def as_measured(state_row) -> tuple[float, ...]:
     """A vessel's state as a controller receives it over odometry: heading via a quaternion.
 
@@ -63,5 +68,5 @@ def as_measured(state_row) -> tuple[float, ...]:
     headless runner passes states through here so both see bit-identical numbers.
     """
     s = [float(v) for v in state_row]
-    s[PSI] = quaternion_to_yaw(*yaw_to_quaternion(s[PSI]))
+    s[PSI] = heading_roundtrip(s[PSI])
     return tuple(s)

@@ -1,0 +1,123 @@
+"""What the leader and follower nodes share: parameters, the step protocol, outputs.
+
+A thin adapter over usv_formation.core.formation (no control maths here).  A node
+runs in its vessel's namespace (`-r __ns:=/follower_1`) and uses relative topics:
+it subscribes to `odom`, and per control step publishes `cmd_wrench` and
+`desired_pose` (what the simulator waits for), then the diagnostics
+`disturbance_estimate` and `control_terms` when anything subscribes to them.
+
+Steps are identified by their stamp (messages.StepClock).  The same step received
+twice (the simulator's retry) is answered again from a cache, bit for bit; a step
+older than the last one means the simulator restarted, and the controller resets.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
+from usv_sim.nodes import messages as msg
+from usv_sim.nodes.common import STEP_QOS, DeclaredParameters, NodeSetupError
+
+TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
+              "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
+
+
+class ControllerNode(Node):
+    role = ""
+
+    def __init__(self, node_name: str, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = p = DeclaredParameters(self)
+        path = p.declare("scenario", "", "scenario YAML file (required)")
+        if not path:
+            raise NodeSetupError(f"{node_name}: parameter 'scenario' (a YAML file) is required")
+        self.scenario = load_scenario(path)
+        ns = self.get_namespace().strip("/")
+        name = p.declare("vessel", ns, "vessel name in the scenario (default: the node's namespace)")
+        if not name:
+            raise NodeSetupError(f"{node_name}: run it in the vessel's namespace (-r __ns:=/<vessel>) "
+                                 "or set the parameter 'vessel'")
+        if ns != name:
+            raise NodeSetupError(f"{node_name}: namespace '/{ns}' must be the vessel's name '/{name}' "
+                                 "(topics are relative to it)")
+        self.vessel = self.scenario.vessel(name)
+        if self.vessel.role != self.role:
+            raise NodeSetupError(f"{node_name}: vessel '{name}' is a {self.vessel.role} in "
+                                 f"{self.scenario.source}, not a {self.role}")
+        self.lvtd = p.declare("lvtd", self.scenario.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
+        self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
+        for g, (strict, unit) in GAIN_BOUNDS.items():
+            p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{unit}] (Tables 2/4); settable at run time",
+                      0.0, 1e6, dynamic=True)
+        self.clock = msg.StepClock(self.scenario.control_period)
+
+        self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", STEP_QOS)
+        self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", STEP_QOS)
+        self.estimate_pub = self.create_publisher(WrenchStamped, "disturbance_estimate", STEP_QOS)
+        self.terms_pub = self.create_publisher(Float64MultiArray, "control_terms", STEP_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, STEP_QOS)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.last_k = -1
+        self._cache: list = []        # (publisher, message) of the last answered step
+
+    # --- subclass interface -------------------------------------------------------
+    @property
+    def controller(self):
+        raise NotImplementedError
+
+    def _on_odom(self, m: Odometry) -> None:
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    # --- shared mechanics ----------------------------------------------------------
+    def new_step(self, k: int) -> bool:
+        """True if step k is to be computed; answers a repeated step from the cache."""
+        if k == self.last_k:
+            for pub, m in self._cache:
+                pub.publish(m)
+            return False
+        if k < self.last_k:
+            self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
+            self.reset()
+        return True
+
+    def answer(self, k: int, tau, ref, first=()) -> None:
+        """Publish step k's outputs (`first` before the command), diagnostics last; cache them."""
+        stamp = self.clock.stamp(k)
+        frame = f"{self.vessel.name}/base_link"
+        out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
+                             (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
+        t = self.controller.terms
+        if self.estimate_pub.get_subscription_count():
+            out.append((self.estimate_pub, msg.wrench(stamp, frame, t["d_hat_u"], t["d_hat_v"], t["d_hat_r"])))
+        if self.terms_pub.get_subscription_count():
+            out.append((self.terms_pub, msg.terms_array(TERM_NAMES, (t[n] for n in TERM_NAMES))))
+        for pub, m in out:
+            pub.publish(m)
+        self._cache, self.last_k = out, k
+        self.last_answer_wall = time.monotonic()
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {}
+        for prm in params:
+            if prm.name in GAIN_BOUNDS:
+                strict = GAIN_BOUNDS[prm.name][0]
+                value = float(prm.value)
+                if strict and not value > 0.0:
+                    return SetParametersResult(successful=False, reason=f"{prm.name} must be > 0, got {value:g}")
+                changes[prm.name] = value
+        if changes:
+            c = self.controller
+            c.g = dataclasses.replace(c.g, **changes)
+            c.filter_u.T, c.filter_p.T = c.g.T1, c.g.T2
+            self.get_logger().info("gains changed: " + ", ".join(f"{k}={v:g}" for k, v in changes.items()))
+        return SetParametersResult(successful=True)

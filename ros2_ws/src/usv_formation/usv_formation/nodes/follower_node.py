@@ -1,0 +1,104 @@
+"""A follower node: observer, filters, LVTD and DSSMC on eq. (6) from the leader's state.
+
+Lock-step: computes step k when it holds both its own `odom` of step k and the
+leader's `formation_state` of step k.  Real time (`lockstep:=false`): computes on
+every `odom` with the newest leader state; if that is older than
+`leader_timeout_s` (wall clock), it holds a safe command, zero thrust.
+Adapter over usv_formation.core.formation.FollowerControl.
+"""
+from __future__ import annotations
+
+import time
+
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from usv_sim.nodes import messages as msg
+from usv_sim.nodes.common import STEP_QOS, run_node
+
+from ..core.formation import FollowerControl
+from ..core.geometry import LeaderState
+from .controller_node import ControllerNode
+
+
+class FollowerNode(ControllerNode):
+    role = "follower"
+
+    def __init__(self, **kwargs):
+        super().__init__("follower", **kwargs)
+        leader = self.scenario.leader.name
+        topic = self.params.declare("leader_state_topic", f"/{leader}/formation_state",
+                                    "the leader's formation_state topic")
+        self.leader_timeout = self.params.declare(
+            "leader_timeout_s", 1.0, "real time: a leader state older than this is stale (wall s)", 0.001, 3600.0)
+        self.params.check_overrides()
+        self.core = FollowerControl(self.scenario, self.vessel, self.lvtd)
+        self.create_subscription(MultiDOFJointTrajectory, topic, self._on_leader, STEP_QOS)
+        self.odom: dict[int, tuple] = {}          # lock-step: own states waiting for the leader's
+        self.leader: dict[int, LeaderState] = {}  # lock-step: leader states waiting for ours
+        self.latest_leader: LeaderState | None = None
+        self.latest_leader_wall = -float("inf")
+        self.stale = False
+        self.get_logger().info(f"follower '{self.vessel.name}' of '{leader}', offset "
+                               f"({self.vessel.offset[0]:.3f}, {self.vessel.offset[1]:.3f}) m, "
+                               f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
+
+    @property
+    def controller(self):
+        return self.core.controller
+
+    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
+        try:
+            ls = LeaderState(*msg.leader_state_fields(m))
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring a malformed leader state: {exc}")
+            return
+        k = self.clock.step_of(m.header.stamp)
+        self.latest_leader, self.latest_leader_wall = ls, time.monotonic()
+        if self.lockstep:
+            self.leader[k] = ls
+            self._try_step(k)
+
+    def _on_odom(self, m: Odometry) -> None:
+        k = self.clock.step_of(m.header.stamp)
+        if not self.lockstep:
+            self._step_realtime(k, msg.state_of(m))
+            return
+        if not self.new_step(k):
+            return
+        self.odom[k] = msg.state_of(m)
+        self._try_step(k)
+
+    def _try_step(self, k: int) -> None:
+        if k not in self.odom or k not in self.leader or k == self.last_k:
+            return
+        tau, ref = self.core.step(self.odom.pop(k), self.leader.pop(k))
+        self.answer(k, tau, ref)
+        # forget anything older than the step just answered
+        for buf in (self.odom, self.leader):
+            for old in [j for j in buf if j < k]:
+                del buf[old]
+
+    def _step_realtime(self, k: int, state) -> None:
+        fresh = self.latest_leader is not None and time.monotonic() - self.latest_leader_wall <= self.leader_timeout
+        if not fresh:
+            if not self.stale:
+                self.get_logger().warning(f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
+                self.stale = True
+            self.controller.reset()         # re-initialise from the state when the leader is back
+            stamp = self.clock.stamp(k)
+            self.cmd_pub.publish(msg.command(stamp, self.vessel.name, 0.0, 0.0))
+            return
+        if self.stale:
+            self.get_logger().info("leader state fresh again: resuming")
+            self.stale = False
+        tau, ref = self.core.step(state, self.latest_leader)
+        self.answer(k, tau, ref)
+
+
+def main(args=None) -> int:
+    return run_node(FollowerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

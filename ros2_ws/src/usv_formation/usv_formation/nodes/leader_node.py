@@ -1,0 +1,54 @@
+"""The leader node: tracks the reference path with its own DSSMC and shares its state.
+
+Per step (on `odom`): publishes `formation_state` first (the followers wait for it),
+then `cmd_wrench`, `desired_pose` (its reference point, eq. 45/46), diagnostics and
+`leader_pose`.  Adapter over usv_formation.core.formation.LeaderControl.
+"""
+from __future__ import annotations
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from usv_sim.nodes import messages as msg
+from usv_sim.nodes.common import STEP_QOS, run_node
+
+from ..core.formation import LeaderControl
+from .controller_node import ControllerNode
+
+
+class LeaderNode(ControllerNode):
+    role = "leader"
+
+    def __init__(self, **kwargs):
+        super().__init__("leader", **kwargs)
+        self.params.check_overrides()
+        self.core = LeaderControl(self.scenario, self.lvtd)
+        self.state_pub = self.create_publisher(MultiDOFJointTrajectory, "formation_state", STEP_QOS)
+        self.pose_pub = self.create_publisher(PoseStamped, "leader_pose", STEP_QOS)
+        self.get_logger().info(f"leader '{self.vessel.name}' on {self.scenario.reference['type']} path, "
+                               f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
+
+    @property
+    def controller(self):
+        return self.core.controller
+
+    def _on_odom(self, m: Odometry) -> None:
+        k = self.clock.step_of(m.header.stamp)
+        if not self.new_step(k):
+            return
+        state = msg.state_of(m)
+        tau, ref, ls = self.core.step(self.clock.time(k), state)
+        stamp = self.clock.stamp(k)
+        first = [(self.state_pub, msg.formation_state(stamp, self.vessel.name, ls))]
+        self.answer(k, tau, ref, first)
+        if self.pose_pub.get_subscription_count():
+            self.pose_pub.publish(msg.pose(stamp, state[0], state[1], state[2]))
+
+
+def main(args=None) -> int:
+    return run_node(LeaderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

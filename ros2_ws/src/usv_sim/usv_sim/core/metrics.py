@@ -1,0 +1,125 @@
+"""Run metrics: the one metrics.json schema that every runner and the bag analyzer write.
+
+Position error: for the leader, distance to its reference point; for a follower,
+distance to its desired point, eq. (6)-(7).  Per vessel:
+  settling_time_s     last sample time at which the error exceeded band_m (0 if never)
+  steady_rms_error_m  RMS error over the last `window_s` (50 s) of the run
+  steady_max_error_m  max error over that window
+  final_error_m       error at the last sample
+  max_abs_tau_u / max_abs_tau_r     [N] / [N m]
+  tau_r_total_variation             sum over k of |tau_r(k) - tau_r(k-1)| [N m]
+and, for the whole run, the steps each vessel missed (no command in time: zero thrust).
+
+`MetricsAccumulator` takes one sample per control step, in order, and keeps only
+the steady window, so memory stays flat however long the run.  Every runner uses
+it, so they all compute the same numbers the same way.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+STEADY_WINDOW_S = 50.0
+
+
+class MetricsAccumulator:
+    def __init__(self, names: list[str], roles: list[str], dt: float, band_m: float,
+                 window_s: float = STEADY_WINDOW_S):
+        self.names, self.roles = list(names), list(roles)
+        n = len(self.names)
+        self.dt, self.band_m = float(dt), float(band_m)
+        # samples k with k h >= t_last - window_s (+1e-9) form the window
+        self.window = int(math.floor((window_s - 1e-9) / self.dt)) + 1
+        self._ring = np.zeros((self.window, n))
+        self.count = 0
+        self.last_above = np.full(n, -1, dtype=np.int64)
+        self.max_tau = np.zeros((n, 2))
+        self.tv_r = np.zeros(n)
+        self._prev_tau_r = None
+        self.final = np.zeros(n)
+        self.missed = np.zeros(n, dtype=np.int64)
+
+    def add(self, err, tau, missed=None) -> None:
+        """One control step: position errors (n,), applied commands (n, 2), missed (n,) bools."""
+        err, tau = np.asarray(err, float), np.asarray(tau, float)
+        k = self.count
+        self._ring[k % self.window] = err
+        self.last_above[err > self.band_m] = k
+        np.maximum(self.max_tau, np.abs(tau), out=self.max_tau)
+        if self._prev_tau_r is not None:
+            self.tv_r += np.abs(tau[:, 1] - self._prev_tau_r)
+        self._prev_tau_r = tau[:, 1].copy()
+        self.final = err.copy()
+        if missed is not None:
+            self.missed += np.asarray(missed, bool)
+        self.count += 1
+
+    def steady(self) -> np.ndarray:
+        """The window's samples (oldest first), shape (m, n)."""
+        m = min(self.count, self.window)
+        start = (self.count - m) % self.window
+        idx = (start + np.arange(m)) % self.window
+        return self._ring[idx]
+
+    def result(self, scenario_name: str, lvtd: bool, extra: dict | None = None) -> dict:
+        if self.count == 0:
+            raise ValueError("no samples: the run did not complete a single step")
+        steady = self.steady()
+        vessels = {}
+        for i, (name, role) in enumerate(zip(self.names, self.roles)):
+            w = steady[:, i][np.isfinite(steady[:, i])]   # NaN: no desired point known (vessel never answered)
+            vessels[name] = {
+                "role": role,
+                "settling_time_s": float(self.last_above[i] * self.dt) if self.last_above[i] >= 0 else 0.0,
+                "steady_rms_error_m": float(np.sqrt(np.mean(w ** 2))) if len(w) else None,
+                "steady_max_error_m": float(np.max(w)) if len(w) else None,
+                "final_error_m": float(self.final[i]) if np.isfinite(self.final[i]) else None,
+                "max_abs_tau_u": float(self.max_tau[i, 0]),
+                "max_abs_tau_r": float(self.max_tau[i, 1]),
+                "tau_r_total_variation": float(self.tv_r[i]),
+            }
+        out = {
+            "scenario": scenario_name, "lvtd": bool(lvtd), "duration_s": float(self.count * self.dt),
+            "control_period_s": self.dt, "band_m": self.band_m,
+            "vessels": vessels,
+            "formation": {
+                "settling_time_s": max(v["settling_time_s"] for v in vessels.values()),
+                "steady_rms_error_m": max((v["steady_rms_error_m"] for v in vessels.values()
+                                           if v["steady_rms_error_m"] is not None), default=None),
+            },
+            "missed_steps": {name: int(m) for name, m in zip(self.names, self.missed)},
+            "degraded": [name for name, m in zip(self.names, self.missed) if m > 0],
+        }
+        if extra:
+            out.update(extra)
+        return out
+
+
+def write_metrics(metrics: dict, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(metrics, indent=2) + "\n")
+
+
+def summary_table(metrics: dict) -> str:
+    """A short text table of a metrics dict, one row per vessel plus the formation."""
+    head = f"{'vessel':<14}{'role':<10}{'settle [s]':>11}{'rms [m]':>10}{'max [m]':>10}{'final [m]':>10}" \
+           f"{'|tau_u| [N]':>12}{'|tau_r| [Nm]':>13}{'TV(tau_r)':>11}"
+    rows = [f"scenario {metrics['scenario']}  lvtd={'on' if metrics['lvtd'] else 'off'}  "
+            f"duration {metrics['duration_s']:g} s  period {metrics['control_period_s']:g} s  "
+            f"band {metrics['band_m']:g} m", head, "-" * len(head)]
+    def num(x, fmt):
+        return "n/a" if x is None else format(x, fmt)
+
+    for name, v in metrics["vessels"].items():
+        rows.append(f"{name:<14}{v['role']:<10}{v['settling_time_s']:>11.2f}{num(v['steady_rms_error_m'], '.4f'):>10}"
+                    f"{num(v['steady_max_error_m'], '.4f'):>10}{num(v['final_error_m'], '.4f'):>10}"
+                    f"{v['max_abs_tau_u']:>12.2f}{v['max_abs_tau_r']:>13.2f}{v['tau_r_total_variation']:>11.1f}")
+    f = metrics["formation"]
+    rows.append(f"{'formation':<24}{f['settling_time_s']:>11.2f}{num(f['steady_rms_error_m'], '.4f'):>10}")
+    missed = {k: v for k, v in metrics.get("missed_steps", {}).items() if v}
+    if missed:
+        rows.append("DEGRADED: missed steps (zero thrust applied): "
+                    + ", ".join(f"{k} {v}" for k, v in missed.items()))
+    return "\n".join(rows)

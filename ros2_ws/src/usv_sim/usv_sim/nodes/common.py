@@ -1,0 +1,108 @@
+"""Helpers every node of the system shares: declared parameters with ranges, QoS, main()."""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from usv_sim.core.scenario import ScenarioError
+
+# Lock-step traffic: reliable, a few messages deep (at most one step is in flight).
+STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class NodeSetupError(RuntimeError):
+    """A node cannot start: bad parameter or scenario.  main() prints it and exits 2."""
+
+
+class DeclaredParameters:
+    """Declares a node's parameters with descriptors and ranges, and refuses the rest.
+
+    After all `declare` calls, `check_overrides()` raises NodeSetupError for any
+    `-p name:=value` that names no declared parameter.  Parameters declared with
+    `dynamic=True` may be set on the running node; an out-of-range value is refused
+    (rclpy checks the range) and the old value kept.
+    """
+
+    def __init__(self, node: Node):
+        self.node = node
+        self.names: set[str] = {"use_sim_time"}
+
+    def declare(self, name: str, default, description: str, lo=None, hi=None, dynamic=False,
+                read_only=None):
+        desc = ParameterDescriptor(description=description,
+                                   read_only=(not dynamic) if read_only is None else read_only)
+        if lo is not None or hi is not None:
+            if isinstance(default, bool):
+                raise TypeError("no range on a bool parameter")
+            if isinstance(default, int):
+                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            else:
+                desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        self.names.add(name)
+        try:
+            return self.node.declare_parameter(name, default, desc).value
+        except Exception as exc:  # rclpy raises several types for a bad override
+            raise NodeSetupError(f"node '{self.node.get_name()}': parameter '{name}': {exc}") from None
+
+    def check_overrides(self) -> None:
+        unknown = sorted(set(self.node._parameter_overrides) - self.names)  # noqa: SLF001 (no public API)
+        if unknown:
+            raise NodeSetupError(f"node '{self.node.get_name()}': unknown parameter(s) {', '.join(unknown)}; "
+                                 f"declared: {', '.join(sorted(self.names))}")
+
+
+def accept_all(_params) -> SetParametersResult:
+    return SetParametersResult(successful=True)
+
+
+def make_executor(kind: str, context=None):
+    """'single' (SingleThreadedExecutor) or 'events' (rclpy.experimental.EventsExecutor)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise NodeSetupError(f"--executor must be 'single' or 'events', got '{kind}'")
+
+
+def run_node(make_node, argv=None) -> int:
+    """Jazzy entry point around a node factory; returns the exit code.
+
+    `--executor single|events` (before --ros-args) picks the executor.  A
+    NodeSetupError or ScenarioError is printed as one line and gives exit code 2.
+    A node with a `done_future` (rclpy.task.Future) ends the spin when it completes,
+    and its `exit_code` is returned; other nodes spin until shutdown (SIGINT/SIGTERM).
+    """
+    argv = list(sys.argv if argv is None else argv)
+    executor_kind = "single"
+    if "--executor" in argv:
+        i = argv.index("--executor")
+        executor_kind = argv[i + 1] if i + 1 < len(argv) else ""
+        del argv[i:i + 2]
+    rclpy.init(args=argv)
+    node, code = None, 0
+    try:
+        executor = make_executor(executor_kind)
+        node = make_node()
+        executor.add_node(node)
+        done = getattr(node, "done_future", None)
+        if done is None:
+            executor.spin()
+        else:
+            executor.spin_until_future_complete(done)
+        code = getattr(node, "exit_code", 0)
+    except (NodeSetupError, ScenarioError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

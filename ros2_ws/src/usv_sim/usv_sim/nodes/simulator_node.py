@@ -1,0 +1,247 @@
+"""The simulator node: integrates every vessel's plant and publishes /clock and odometry.
+
+A thin adapter over usv_sim.core.plant.FleetPlant (no plant maths here).
+
+Lock-step (default): publish step k (clock, each vessel's odom and true disturbance),
+wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+1.
+  * Messages lost at start-up are recovered: after `retry_s` without an answer the
+    simulator publishes step k again for the vessels that have not answered.
+  * A vessel that has not answered after `step_timeout_s` gets zero thrust for the
+    step, is counted as missed and marked degraded; a degraded vessel is no longer
+    waited for, and rejoins as soon as it answers a step in time.
+Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; each
+vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
+
+At the end it writes metrics.json (`metrics_path`), logs the summary table and exits.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+
+from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
+from usv_sim.core.plant import DivergenceError
+from usv_sim.core.scenario import load_scenario
+from usv_sim.core.world import build_plant
+
+from . import messages as msg
+from .common import STEP_QOS, DeclaredParameters, NodeSetupError, run_node
+
+WATCHDOG_PERIOD_S = 0.02
+
+
+class SimulatorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("simulator", **kwargs)
+        p = DeclaredParameters(self)
+        path = p.declare("scenario", "", "scenario YAML file (required)")
+        if not path:
+            raise NodeSetupError("simulator: parameter 'scenario' (a YAML file) is required")
+        self.scenario = load_scenario(path)
+        s = self.scenario
+        self.lvtd = p.declare("lvtd", s.lvtd, "label for metrics.json: were controllers run with the LVTD")
+        self.realtime = p.declare("realtime", False, "step on the wall clock instead of lock-step")
+        self.rate = p.declare("rate", 1.0, "real-time factor in realtime mode", 0.01, 1000.0)
+        self.step_timeout = p.declare("step_timeout_s", 2.0, "lock-step: wall seconds to wait for a vessel", 0.01, 3600.0)
+        self.retry_s = p.declare("retry_s", 0.25, "lock-step: republish a step after this many wall seconds", 0.001, 60.0)
+        self.startup_timeout = p.declare("startup_timeout_s", 30.0, "wall seconds to wait for every controller", 0.0, 3600.0)
+        self.cmd_timeout = p.declare("cmd_timeout_s", 0.5, "realtime: a command older than this gives zero thrust", 0.001, 60.0)
+        self.metrics_path = p.declare("metrics_path", "", "where to write metrics.json ('' = do not write)")
+        self.progress_s = p.declare("progress_period_s", 5.0, "wall seconds between progress lines (0 = none)", 0.0, 3600.0)
+        self.steps = p.declare("steps", s.steps, "number of control steps to run", 1, 2**62)
+        p.check_overrides()
+
+        self.plant = build_plant(s)
+        self.clock = msg.StepClock(s.control_period)
+        self.names = [v.name for v in s.vessels]
+        n = len(self.names)
+        self.acc = MetricsAccumulator(self.names, [v.role for v in s.vessels], s.control_period, s.band_m)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+        self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", STEP_QOS) for nm in self.names]
+        self.dist_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/disturbance", STEP_QOS) for nm in self.names]
+        for i, nm in enumerate(self.names):
+            self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench", lambda m, i=i: self._on_cmd(i, m), STEP_QOS)
+            self.create_subscription(PoseStamped, f"/{nm}/desired_pose", lambda m, i=i: self._on_desired(i, m), STEP_QOS)
+
+        self.k = 0
+        self.cmd = np.zeros((n, 2))                  # command received for the current step
+        self.has_cmd = np.zeros(n, bool)
+        self.desired = np.full((n, 2), np.nan)       # desired point of the current step
+        self.has_desired = np.zeros(n, bool)
+        self.last_cmd = np.zeros((n, 2))             # realtime: last command and its wall time
+        self.last_cmd_wall = np.full(n, -math.inf)
+        self.last_desired = np.full((n, 2), np.nan)
+        self.degraded = np.zeros(n, bool)
+        self.missed = np.zeros(n, dtype=np.int64)
+        self._measured, self._measured_k = None, -1
+        self.phase = "startup"
+        self.done_future = Future()
+        self.exit_code = 0
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._t0_wall = self._step_wall = self._last_publish_wall = self._last_progress = time.monotonic()
+        self.watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watchdog, clock=wall)
+        self.rt_timer = None
+        if self.realtime:
+            self.rt_timer = self.create_timer(s.control_period / self.rate, self._realtime_tick, clock=wall,
+                                              autostart=False)
+        self.get_logger().info(
+            f"scenario '{s.name}': {n} vessels, {self.steps} steps of {s.control_period:g} s, "
+            f"{'real time x%g' % self.rate if self.realtime else 'lock-step'}; waiting for controllers")
+
+    # --- start-up ----------------------------------------------------------------
+    def _ready(self) -> np.ndarray:
+        return np.array([self.count_subscribers(f"/{nm}/odom") >= 1 and self.count_publishers(f"/{nm}/cmd_wrench") >= 1
+                         for nm in self.names])
+
+    def _start(self, ready: np.ndarray) -> None:
+        if not ready.all():
+            self.degraded[~ready] = True
+            self.get_logger().warning(
+                "starting without controller(s) for " + ", ".join(np.array(self.names)[~ready])
+                + f" after {self.startup_timeout:g} s: zero thrust until they answer")
+        self.phase = "running"
+        self._t0_wall = time.monotonic()
+        if self.realtime:
+            self.rt_timer.reset()
+        self._publish_step(range(len(self.names)))
+
+    # --- stepping -----------------------------------------------------------------
+    def _publish_step(self, vessels) -> None:
+        stamp = self.clock.stamp(self.k)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        if self._measured_k != self.k:      # a retry republishes the same measurement (same noise)
+            self._measured, self._measured_k = self.plant.measure(), self.k
+        measured = self._measured
+        d = self.plant.true_disturbance()
+        for i in vessels:
+            self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
+            self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
+        self._last_publish_wall = time.monotonic()
+
+    def _on_cmd(self, i: int, m: WrenchStamped) -> None:
+        tau = (m.wrench.force.x, m.wrench.torque.z)
+        if self.realtime:
+            self.last_cmd[i] = tau
+            self.last_cmd_wall[i] = time.monotonic()
+            return
+        if self.phase != "running" or self.clock.step_of(m.header.stamp) != self.k or self.has_cmd[i]:
+            return
+        self.cmd[i], self.has_cmd[i] = tau, True
+        self._maybe_advance()
+
+    def _on_desired(self, i: int, m: PoseStamped) -> None:
+        xy = (m.pose.position.x, m.pose.position.y)
+        if self.realtime:
+            self.last_desired[i] = xy
+            return
+        if self.phase != "running" or self.clock.step_of(m.header.stamp) != self.k or self.has_desired[i]:
+            return
+        self.desired[i], self.has_desired[i] = xy, True
+        self._maybe_advance()
+
+    def _answered(self) -> np.ndarray:
+        return self.has_cmd & self.has_desired
+
+    def _maybe_advance(self) -> None:
+        answered = self._answered()
+        if not np.all(answered | self.degraded):
+            return
+        rejoined = self.degraded & answered
+        if rejoined.any():
+            self.degraded[rejoined] = False
+            self.get_logger().info("rejoined: " + ", ".join(np.array(self.names)[rejoined]))
+        self._advance(~answered)
+
+    def _advance(self, missing: np.ndarray) -> None:
+        """Record step k, integrate to k+1 and publish it (or finish)."""
+        tau = np.where(missing[:, None], 0.0, self.cmd)
+        self.missed += missing
+        desired = np.where(missing[:, None] & ~self.has_desired[:, None], self.last_desired, self.desired)
+        self.last_desired = np.where(self.has_desired[:, None], self.desired, self.last_desired)
+        err = np.hypot(self.plant.x[:, 0] - desired[:, 0], self.plant.x[:, 1] - desired[:, 1])
+        try:
+            applied = self.plant.step(tau)
+        except DivergenceError as exc:
+            self.get_logger().error(str(exc))
+            self._finish(exit_code=3)
+            return
+        self.acc.add(err, applied, missing)
+        self.has_cmd[:] = False
+        self.has_desired[:] = False
+        self.k += 1
+        self._step_wall = time.monotonic()
+        if self.k >= self.steps:
+            self._finish()
+        elif not self.realtime:
+            self._publish_step(range(len(self.names)))
+
+    def _realtime_tick(self) -> None:
+        if self.phase != "running":
+            return
+        now = time.monotonic()
+        fresh = now - self.last_cmd_wall <= self.cmd_timeout
+        self.cmd[:] = np.where(fresh[:, None], self.last_cmd, 0.0)
+        self.desired[:] = self.last_desired
+        self.has_desired[:] = ~np.isnan(self.last_desired[:, 0])
+        self._advance(~fresh)
+        if self.phase == "running":
+            self._publish_step(range(len(self.names)))
+
+    def _watchdog(self) -> None:
+        now = time.monotonic()
+        if self.phase == "startup":
+            ready = self._ready()
+            if ready.all() or now - self._t0_wall >= self.startup_timeout:
+                self._start(ready)
+            return
+        if self.phase != "running":
+            return
+        if self.progress_s > 0 and now - self._last_progress >= self.progress_s:
+            self._last_progress = now
+            t = self.k * self.scenario.control_period
+            self.get_logger().info(f"t = {t:.1f} / {self.steps * self.scenario.control_period:g} s, "
+                                   f"real-time factor {t / max(now - self._t0_wall, 1e-9):.1f}")
+        if self.realtime:
+            return
+        waiting = ~(self._answered() | self.degraded)
+        if now - self._step_wall >= self.step_timeout:
+            names = ", ".join(np.array(self.names)[waiting])
+            self.get_logger().warning(f"step {self.k}: no answer from {names} within {self.step_timeout:g} s: "
+                                      "zero thrust, marked degraded")
+            self.degraded |= waiting
+            self._advance(~self._answered())
+        elif now - self._last_publish_wall >= self.retry_s:
+            # the leader answers a repeated step from its cache, formation_state included,
+            # so a follower that lost the leader's message gets it again
+            retry = waiting.copy()
+            retry[0] |= waiting[1:].any()
+            self._publish_step(np.nonzero(retry)[0])
+
+    def _finish(self, exit_code: int = 0) -> None:
+        self.phase = "done"
+        self.exit_code = exit_code
+        wall = time.monotonic() - self._t0_wall
+        sim_t = self.k * self.scenario.control_period
+        if self.acc.count:
+            metrics = self.acc.result(self.scenario.name, self.lvtd)
+            if self.metrics_path:
+                write_metrics(metrics, self.metrics_path)
+            self.get_logger().info("done\n" + summary_table(metrics) +
+                                   f"\n{sim_t:g} s simulated in {wall:.1f} s wall ({sim_t / max(wall, 1e-9):.1f}x real time)")
+        self.done_future.set_result(exit_code)
+
+
+def main(args=None) -> int:
+    return run_node(SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
