@@ -7,7 +7,7 @@ source "$(dirname "$0")/env.sh"
 cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 set +e
-python -m pytest -q -p no:cacheprovider --timeout=600 tests "$@"
+python -m pytest -q -p no:cacheprovider --timeout=600 "${@:-tests}"
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then

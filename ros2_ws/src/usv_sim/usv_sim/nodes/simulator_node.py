@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
-from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
+from usv_sim.core.metrics import MetricsAccumulator, write_metrics
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import build_plant
@@ -234,8 +234,10 @@ class SimulatorNode(Node):
             metrics = self.acc.result(self.scenario.name, self.lvtd)
             if self.metrics_path:
                 write_metrics(metrics, self.metrics_path)
-            self.get_logger().info("done\n" + summary_table(metrics) +
-                                   f"\n{sim_t:g} s simulated in {wall:.1f} s wall ({sim_t / max(wall, 1e-9):.1f}x real time)")
+            missed = {k: v for k, v in metrics["missed_steps"].items() if v}
+            self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
+                                   f"({sim_t / max(wall, 1e-9):.1f}x real time)"
+                                   + (f"; DEGRADED, missed steps {missed}" if missed else ""))
         self.done_future.set_result(exit_code)
 
 

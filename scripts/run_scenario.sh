@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# Run a scenario through the ROS 2 graph, one process per node:
+#   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
+#                           [--executor single|events] [--step-timeout S]
+# Starts the simulator, the leader and one process per follower, with localhost-only
+# discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress;
+# stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
+# Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
+set -euo pipefail
+HERE="$(cd "$(dirname "$0")" && pwd)"
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=single step_timeout=2.0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
+    --lvtd) lvtd_args=(-p lvtd:=true); shift ;;
+    --out) [ $# -ge 2 ] || usage; out="$2"; shift 2 ;;
+    --realtime) realtime=true; shift
+                if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]*\.?[0-9]+$ ]]; then rate="$1"; shift; fi ;;
+    --executor) [ $# -ge 2 ] || usage; executor="$2"; shift 2 ;;
+    --step-timeout) [ $# -ge 2 ] || usage; step_timeout="$2"; shift 2 ;;
+    -h|--help) usage ;;
+    -*) echo "error: unknown option '$1'" >&2; usage ;;
+    *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
+  esac
+done
+[ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
+case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
+
+source "$HERE/env.sh"
+scenario="$(realpath -m "$scenario")"
+info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
+name=$(echo "$info" | awk 'NR==1 {print $2}')
+default_lvtd=$(echo "$info" | awk 'NR==1 {print $3}')
+lvtd_suffix=""
+if [ ${#lvtd_args[@]} -gt 0 ]; then
+  [ "${lvtd_args[1]}" = "lvtd:=false" ] && lvtd_suffix="_nolvtd"
+elif [ "$default_lvtd" = nolvtd ]; then lvtd_suffix="_nolvtd"; fi
+out="${out:-$ROOT/runs/${name}${lvtd_suffix}_ros}"
+mkdir -p "$out/logs" || { echo "error: --out $out: cannot create folder" >&2; exit 2; }
+out="$(realpath "$out")"
+rm -f "$out/metrics.json"
+
+# A free domain id: the first of 1..100 whose lock we can take (released when we exit).
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+  lockdir="${TMPDIR:-/tmp}/usv_formation_domains"; mkdir -p "$lockdir"
+  for id in $(seq 1 100); do
+    exec {lockfd}>"$lockdir/$id.lock"
+    if flock -n "$lockfd"; then export ROS_DOMAIN_ID=$id; break; fi
+    exec {lockfd}>&-
+  done
+  [ -n "${ROS_DOMAIN_ID:-}" ] || { echo "error: no free ROS_DOMAIN_ID in 1..100" >&2; exit 1; }
+fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+
+bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
+bin_leader="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/leader"
+bin_follower="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/follower"
+pids=() names=()
+interrupted=false
+cleanup() {
+  local pid
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+  for _ in $(seq 1 50); do
+    local alive=0
+    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && return 0
+    sleep 0.1
+  done
+  for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+}
+on_signal() { interrupted=true; echo "[run] interrupted: stopping every node" >&2; cleanup; exit 130; }
+trap on_signal INT TERM
+trap cleanup EXIT
+
+start() {  # start NAME LOGFILE CMD...
+  local nm="$1" log="$2"; shift 2
+  "$@" >"$log" 2>&1 &
+  pids+=($!); names+=("$nm")
+}
+echo "[run] scenario $name, domain $ROS_DOMAIN_ID, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
+lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
+while read -r vname role; do
+  case "$role" in
+    leader) start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
+              -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
+    follower) start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
+              -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
+  esac
+done < <(echo "$info" | tail -n +2)
+sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
+"$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
+  -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
+  -p step_timeout_s:="$step_timeout" > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
+sim_pid=$!
+pids+=($sim_pid); names+=(simulator)
+
+set +e
+wait "$sim_pid"; sim_rc=$?
+set -e
+# Controllers must still be alive at the end; one that died early is a failure.
+failed=()
+for i in "${!pids[@]}"; do
+  [ "${pids[$i]}" = "$sim_pid" ] && continue
+  if ! kill -0 "${pids[$i]}" 2>/dev/null; then
+    set +e; wait "${pids[$i]}"; rc=$?; set -e
+    failed+=("${names[$i]} (exit $rc, see $out/logs/${names[$i]}.log)")
+  fi
+done
+cleanup
+trap - EXIT
+if [ "$sim_rc" -ne 0 ]; then
+  echo "[run] error: the simulator exited with $sim_rc (see $out/logs/simulator.log)" >&2
+  [ ${#failed[@]} -gt 0 ] && printf '[run] also stopped early: %s\n' "${failed[@]}" >&2
+  exit "$sim_rc"
+fi
+if [ ${#failed[@]} -gt 0 ]; then
+  printf '[run] error: node stopped before the end: %s\n' "${failed[@]}" >&2
+  exit 1
+fi
+python - "$out/metrics.json" <<'PY'
+import json, sys
+from usv_sim.core.metrics import summary_table
+print(summary_table(json.load(open(sys.argv[1]))))
+PY
+echo "[run] wrote $out/metrics.json" >&2

@@ -1,0 +1,98 @@
+"""The ROS 2 graph: in-process lock-step run, parity with the headless core, missing follower."""
+import json
+
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+
+from rosutil import graph, params, private_domain, spin_until
+from usv_formation.core.runner import run_headless
+from usv_formation.nodes.follower_node import FollowerNode
+from usv_formation.nodes.leader_node import LeaderNode
+from usv_sim.core.scenario import load_scenario
+from usv_sim.nodes.simulator_node import SimulatorNode
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flat(v, prefix + k + ".")
+        else:
+            yield prefix + k, v
+
+
+def assert_same_metrics(a: dict, b: dict, tol=1e-9):
+    fa, fb = dict(_flat(a)), dict(_flat(b))
+    assert set(fa) == set(fb)
+    for k in fa:
+        if isinstance(fa[k], float):
+            assert fa[k] == pytest.approx(fb[k], abs=tol, rel=0), k
+        else:
+            assert fa[k] == fb[k], k
+
+
+def run_in_process(scenario_path, tmp_path, followers=None, steps=None, sim_extra=None, lvtd=None):
+    """Simulator, leader and the followers (default: all) as nodes of one executor."""
+    s = load_scenario(scenario_path)
+    followers = [v.name for v in s.followers] if followers is None else followers
+    metrics_path = tmp_path / "metrics.json"
+    ctl = {} if lvtd is None else {"lvtd": lvtd}
+    with private_domain() as domain, graph(domain) as ctx:
+        sim_p = dict(scenario=str(scenario_path), metrics_path=str(metrics_path), progress_period_s=0.0, **ctl)
+        if steps:
+            sim_p["steps"] = steps
+        sim_p.update(sim_extra or {})
+        nodes = [SimulatorNode(context=ctx, parameter_overrides=params(**sim_p)),
+                 LeaderNode(context=ctx, namespace=f"/{s.leader.name}",
+                            parameter_overrides=params(scenario=str(scenario_path), **ctl))]
+        nodes += [FollowerNode(context=ctx, namespace=f"/{f}", parameter_overrides=params(scenario=str(scenario_path), **ctl))
+                  for f in followers]
+        ex = SingleThreadedExecutor(context=ctx)
+        try:
+            for n in nodes:
+                ex.add_node(n)
+            spin_until(ex, nodes[0].done_future, deadline_s=300)
+        finally:
+            ex.shutdown()
+            for n in nodes:
+                n.destroy_node()
+    return json.loads(metrics_path.read_text())
+
+
+@pytest.fixture(scope="module")
+def short_triangle(tmp_path_factory, line_path):
+    """Case 2 cut to 25 s: long enough for every vessel to settle (about 19 s)."""
+    p = tmp_path_factory.mktemp("scen") / "short_triangle.yaml"
+    p.write_text(f"base: {line_path}\nduration: 25.0\n")
+    return p
+
+
+def test_in_process_run_converges_and_equals_headless(short_triangle, tmp_path):
+    ros = run_in_process(short_triangle, tmp_path)
+    for name, v in ros["vessels"].items():
+        assert v["settling_time_s"] < 20.0, (name, v)
+        assert v["final_error_m"] < 0.2
+    assert ros["missed_steps"] == {"leader": 0, "follower_1": 0, "follower_2": 0}
+    headless = run_headless(load_scenario(short_triangle)).metrics
+    assert_same_metrics(ros, headless)
+
+
+def test_parity_without_lvtd_and_with_noise(tmp_path, circle_path):
+    """Noise draws, heading via quaternions, LVTD off: still the headless numbers."""
+    p = tmp_path / "noisy.yaml"
+    p.write_text(f"base: {circle_path}\nduration: 3.0\nnoise: {{position: 0.01, heading: 0.002, sway: 0.005}}\n")
+    ros = run_in_process(p, tmp_path, lvtd=False)
+    assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
+
+
+def test_missing_follower_times_out_with_zero_thrust(tmp_path, line_path):
+    p = tmp_path / "tiny.yaml"
+    p.write_text(f"base: {line_path}\nduration: 1.0\n")
+    m = run_in_process(p, tmp_path, followers=["follower_1"],
+                       sim_extra=dict(startup_timeout_s=1.0, step_timeout_s=0.2))
+    assert m["missed_steps"] == {"leader": 0, "follower_1": 0, "follower_2": 100}
+    assert m["degraded"] == ["follower_2"]
+    v = m["vessels"]["follower_2"]
+    assert v["max_abs_tau_u"] == 0.0 and v["max_abs_tau_r"] == 0.0
+    assert v["steady_rms_error_m"] is None       # it never said where it wanted to be
+    assert m["vessels"]["follower_1"]["max_abs_tau_u"] > 0.0

@@ -1,0 +1,52 @@
+"""scripts/run_scenario.sh as a user runs it: one process per node, parity, clean exit."""
+import json
+import subprocess
+
+import pytest
+
+from test_ros_graph import assert_same_metrics
+from usv_formation.core.runner import run_headless
+from usv_sim.core.scenario import load_scenario
+
+
+def _run(repo, *args, timeout=300):
+    return subprocess.run([str(repo / "scripts" / "run_scenario.sh"), *map(str, args)], cwd=repo,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _no_orphans():
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    return [line for line in ps.splitlines() if "lib/usv_" in line and "--ros-args" in line]
+
+
+def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 6.0\n")
+    r = _run(repo, p, "--no-lvtd", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
+    assert "follower_2" in r.stdout                    # the summary table
+    assert "real-time factor" in r.stderr or "done:" in r.stderr
+    for node in ("simulator", "leader", "follower_1", "follower_2"):
+        assert (tmp_path / "out" / "logs" / f"{node}.log").exists()
+    assert not _no_orphans()
+
+
+@pytest.mark.parametrize("args, expect", [
+    (["--frobnicate"], "unknown option"),
+    ([], "no scenario file"),
+])
+def test_bad_arguments(repo, args, expect):
+    r = _run(repo, *args)
+    assert r.returncode == 2 and expect in r.stderr
+
+
+def test_bad_scenario_starts_nothing(repo, tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: x\nduration: -1\n")
+    r = _run(repo, p, "--out", tmp_path / "o")
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1].startswith(f"error: {p}: duration: must be > 0")
+    assert "Traceback" not in r.stderr
+    assert not _no_orphans()
