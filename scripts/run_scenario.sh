@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
-#                           [--executor single|events] [--step-timeout S]
+#                           [--executor events|single] [--step-timeout S] [--in-process]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress;
 # stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
+# --in-process runs every node in one process on one executor instead.
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=single step_timeout=2.0
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 inprocess=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -20,6 +21,7 @@ while [ $# -gt 0 ]; do
                 if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]*\.?[0-9]+$ ]]; then rate="$1"; shift; fi ;;
     --executor) [ $# -ge 2 ] || usage; executor="$2"; shift 2 ;;
     --step-timeout) [ $# -ge 2 ] || usage; step_timeout="$2"; shift 2 ;;
+    --in-process) inprocess=true; shift ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -53,6 +55,13 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   [ -n "${ROS_DOMAIN_ID:-}" ] || { echo "error: no free ROS_DOMAIN_ID in 1..100" >&2; exit 1; }
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+
+if $inprocess; then
+  $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
+  inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
+  echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
+  exec python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor"
+fi
 
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
 bin_leader="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/leader"

@@ -3,14 +3,10 @@ import json
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
-
-from rosutil import graph, params, private_domain, spin_until
+from rosutil import private_domain
 from usv_formation.core.runner import run_headless
-from usv_formation.nodes.follower_node import FollowerNode
-from usv_formation.nodes.leader_node import LeaderNode
+from usv_formation.inprocess import run_graph
 from usv_sim.core.scenario import load_scenario
-from usv_sim.nodes.simulator_node import SimulatorNode
 
 
 def _flat(d, prefix=""):
@@ -31,31 +27,16 @@ def assert_same_metrics(a: dict, b: dict, tol=1e-9):
             assert fa[k] == fb[k], k
 
 
-def run_in_process(scenario_path, tmp_path, followers=None, steps=None, sim_extra=None, lvtd=None):
+def run_in_process(scenario_path, tmp_path, followers=None, steps=None, sim_extra=None, lvtd=None,
+                   executor="events"):
     """Simulator, leader and the followers (default: all) as nodes of one executor."""
-    s = load_scenario(scenario_path)
-    followers = [v.name for v in s.followers] if followers is None else followers
     metrics_path = tmp_path / "metrics.json"
-    ctl = {} if lvtd is None else {"lvtd": lvtd}
-    with private_domain() as domain, graph(domain) as ctx:
-        sim_p = dict(scenario=str(scenario_path), metrics_path=str(metrics_path), progress_period_s=0.0, **ctl)
-        if steps:
-            sim_p["steps"] = steps
-        sim_p.update(sim_extra or {})
-        nodes = [SimulatorNode(context=ctx, parameter_overrides=params(**sim_p)),
-                 LeaderNode(context=ctx, namespace=f"/{s.leader.name}",
-                            parameter_overrides=params(scenario=str(scenario_path), **ctl))]
-        nodes += [FollowerNode(context=ctx, namespace=f"/{f}", parameter_overrides=params(scenario=str(scenario_path), **ctl))
-                  for f in followers]
-        ex = SingleThreadedExecutor(context=ctx)
-        try:
-            for n in nodes:
-                ex.add_node(n)
-            spin_until(ex, nodes[0].done_future, deadline_s=300)
-        finally:
-            ex.shutdown()
-            for n in nodes:
-                n.destroy_node()
+    sim = dict(sim_extra or {})
+    if steps:
+        sim["steps"] = steps
+    with private_domain() as domain:
+        code = run_graph(scenario_path, domain, metrics_path, lvtd, executor, followers, sim)
+    assert code == 0
     return json.loads(metrics_path.read_text())
 
 
@@ -81,7 +62,7 @@ def test_parity_without_lvtd_and_with_noise(tmp_path, circle_path):
     """Noise draws, heading via quaternions, LVTD off: still the headless numbers."""
     p = tmp_path / "noisy.yaml"
     p.write_text(f"base: {circle_path}\nduration: 3.0\nnoise: {{position: 0.01, heading: 0.002, sway: 0.005}}\n")
-    ros = run_in_process(p, tmp_path, lvtd=False)
+    ros = run_in_process(p, tmp_path, lvtd=False, executor="single")
     assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
 
 

@@ -8,6 +8,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 from usv_sim.core.scenario import ScenarioError
 
@@ -70,6 +71,19 @@ def make_executor(kind: str, context=None):
     raise NodeSetupError(f"--executor must be 'single' or 'events', got '{kind}'")
 
 
+def spin_until_done(executor, done: Future, context=None) -> None:
+    """Spin until `done` completes or the context shuts down (SIGINT, SIGTERM).
+
+    Always with a timeout, in a loop: rclpy 7.1.6's EventsExecutor never returns
+    from spin() or from spin_until_future_complete() without a timeout (its timers
+    stop after the first call and signals are not seen), while this form works for
+    both executors at full speed.
+    """
+    ok = (lambda: context.ok()) if context is not None else rclpy.ok
+    while ok() and not done.done():
+        executor.spin_until_future_complete(done, timeout_sec=0.25)
+
+
 def run_node(make_node, argv=None) -> int:
     """Jazzy entry point around a node factory; returns the exit code.
 
@@ -90,11 +104,7 @@ def run_node(make_node, argv=None) -> int:
         executor = make_executor(executor_kind)
         node = make_node()
         executor.add_node(node)
-        done = getattr(node, "done_future", None)
-        if done is None:
-            executor.spin()
-        else:
-            executor.spin_until_future_complete(done)
+        spin_until_done(executor, getattr(node, "done_future", None) or Future())
         code = getattr(node, "exit_code", 0)
     except (NodeSetupError, ScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -16,8 +16,10 @@ At the end it writes metrics.json (`metrics_path`), logs the summary table and e
 """
 from __future__ import annotations
 
+import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -57,6 +59,8 @@ class SimulatorNode(Node):
         self.metrics_path = p.declare("metrics_path", "", "where to write metrics.json ('' = do not write)")
         self.progress_s = p.declare("progress_period_s", 5.0, "wall seconds between progress lines (0 = none)", 0.0, 3600.0)
         self.steps = p.declare("steps", s.steps, "number of control steps to run", 1, 2**62)
+        self.clock_every = p.declare("clock_every_steps", 10, "publish /clock every this many steps "
+                                     "(nodes compute from message stamps; /clock only drives ROS time)", 1, 1000000)
         p.check_overrides()
 
         self.plant = build_plant(s)
@@ -116,14 +120,16 @@ class SimulatorNode(Node):
     # --- stepping -----------------------------------------------------------------
     def _publish_step(self, vessels) -> None:
         stamp = self.clock.stamp(self.k)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
+        if self.k % self.clock_every == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
         if self._measured_k != self.k:      # a retry republishes the same measurement (same noise)
             self._measured, self._measured_k = self.plant.measure(), self.k
         measured = self._measured
         d = self.plant.true_disturbance()
         for i in vessels:
             self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
-            self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
+            if self.dist_pubs[i].get_subscription_count():      # for the recorder and tools only
+                self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
         self._last_publish_wall = time.monotonic()
 
     def _on_cmd(self, i: int, m: WrenchStamped) -> None:
@@ -212,7 +218,10 @@ class SimulatorNode(Node):
         if self.realtime:
             return
         waiting = ~(self._answered() | self.degraded)
-        if now - self._step_wall >= self.step_timeout:
+        if not waiting.any():
+            # every vessel degraded and none answered: nothing will arrive to advance the step
+            self._advance(~self._answered())
+        elif now - self._step_wall >= self.step_timeout:
             names = ", ".join(np.array(self.names)[waiting])
             self.get_logger().warning(f"step {self.k}: no answer from {names} within {self.step_timeout:g} s: "
                                       "zero thrust, marked degraded")
@@ -234,6 +243,11 @@ class SimulatorNode(Node):
             metrics = self.acc.result(self.scenario.name, self.lvtd)
             if self.metrics_path:
                 write_metrics(metrics, self.metrics_path)
+                # timing apart from metrics.json, which must equal the headless run's
+                Path(self.metrics_path).with_name("run_info.json").write_text(json.dumps({
+                    "mode": "realtime" if self.realtime else "lockstep", "steps": self.k,
+                    "sim_time_s": sim_t, "wall_time_s": wall, "real_time_factor": sim_t / max(wall, 1e-9),
+                    "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
             missed = {k: v for k, v in metrics["missed_steps"].items() if v}
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
                                    f"({sim_t / max(wall, 1e-9):.1f}x real time)"
