@@ -9,5 +9,7 @@ case $- in *u*) _usv_nounset=1; set +u ;; *) _usv_nounset=0 ;; esac
 # shellcheck disable=SC1091
 source "$ROOT/ros2_ws/install/setup.bash"
 [ "$_usv_nounset" = 1 ] && set -u
+# The ROS wheels install their share folders (message definitions, ament index) in the venv.
+export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$ROOT/.venv"
 unset _usv_nounset
 export PYTHONDONTWRITEBYTECODE=1

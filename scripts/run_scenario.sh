@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
-#                           [--executor events|single] [--step-timeout S] [--in-process]
+#                           [--executor events|single] [--step-timeout S] [--in-process] [--no-record]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress;
 # stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
-# --in-process runs every node in one process on one executor instead.
+# Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record.
+# --in-process runs every node in one process on one executor instead (not recorded).
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 inprocess=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 inprocess=false record=true
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -22,6 +23,7 @@ while [ $# -gt 0 ]; do
     --executor) [ $# -ge 2 ] || usage; executor="$2"; shift 2 ;;
     --step-timeout) [ $# -ge 2 ] || usage; step_timeout="$2"; shift 2 ;;
     --in-process) inprocess=true; shift ;;
+    --no-record) record=false; shift ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -66,6 +68,7 @@ fi
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
 bin_leader="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/leader"
 bin_follower="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/follower"
+bin_recorder="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/recorder"
 pids=() names=()
 interrupted=false
 cleanup() {
@@ -90,6 +93,14 @@ start() {  # start NAME LOGFILE CMD...
 }
 echo "[run] scenario $name, domain $ROS_DOMAIN_ID, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
 lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
+rec_pid="" wait_rec=false
+if $record; then
+  bag="$out/$name${lvtd_suffix}.mcap"
+  rm -f "$bag"
+  start recorder "$out/logs/recorder.log" "$bin_recorder" --executor "$executor" --ros-args \
+    -p scenario:="$scenario" -p path:="$bag"
+  rec_pid=${pids[-1]}; wait_rec=true
+fi
 while read -r vname role; do
   case "$role" in
     leader) start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
@@ -101,17 +112,25 @@ done < <(echo "$info" | tail -n +2)
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
 "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
-  -p step_timeout_s:="$step_timeout" > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
+  -p step_timeout_s:="$step_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
 sim_pid=$!
 pids+=($sim_pid); names+=(simulator)
 
 set +e
 wait "$sim_pid"; sim_rc=$?
+if [ -n "$rec_pid" ]; then
+  # the recorder finalizes by itself once it holds every step; give it 10 s, then ask it to
+  for _ in $(seq 1 100); do kill -0 "$rec_pid" 2>/dev/null || break; sleep 0.1; done
+  kill -INT "$rec_pid" 2>/dev/null
+  wait "$rec_pid"; rec_rc=$?
+  [ "$rec_rc" -eq 0 ] || echo "[run] warning: the recorder exited with $rec_rc (see $out/logs/recorder.log)" >&2
+fi
 set -e
 # Controllers must still be alive at the end; one that died early is a failure.
 failed=()
 for i in "${!pids[@]}"; do
   [ "${pids[$i]}" = "$sim_pid" ] && continue
+  [ "${pids[$i]}" = "$rec_pid" ] && continue
   if ! kill -0 "${pids[$i]}" 2>/dev/null; then
     set +e; wait "${pids[$i]}"; rc=$?; set -e
     failed+=("${names[$i]} (exit $rc, see $out/logs/${names[$i]}.log)")
@@ -133,4 +152,4 @@ import json, sys
 from usv_sim.core.metrics import summary_table
 print(summary_table(json.load(open(sys.argv[1]))))
 PY
-echo "[run] wrote $out/metrics.json" >&2
+echo "[run] wrote $out/metrics.json${rec_pid:+ and $bag}" >&2

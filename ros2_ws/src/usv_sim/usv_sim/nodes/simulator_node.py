@@ -12,6 +12,12 @@ wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+
 Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; each
 vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
 
+For a recorder (`wait_for_recorder:=true`) it waits for `/recorder/ready` before
+step 0, publishes per vessel `ground_truth` (true state) and `applied_wrench` (what
+the actuators delivered) while they are subscribed, `/simulator/missed` ([step, indices of
+vessels given zero thrust]) on degraded steps, and at the end `/simulator/done` (the
+step count, latched), waiting until subscribers have acknowledged everything.
+
 At the end it writes metrics.json (`metrics_path`), logs the summary table and exits.
 """
 from __future__ import annotations
@@ -25,9 +31,12 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from std_msgs.msg import Bool, Int32MultiArray, UInt64
 
 from usv_sim.core.metrics import MetricsAccumulator, write_metrics
 from usv_sim.core.plant import DivergenceError
@@ -38,6 +47,8 @@ from . import messages as msg
 from .common import STEP_QOS, DeclaredParameters, NodeSetupError, run_node
 
 WATCHDOG_PERIOD_S = 0.02
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class SimulatorNode(Node):
@@ -61,6 +72,7 @@ class SimulatorNode(Node):
         self.steps = p.declare("steps", s.steps, "number of control steps to run", 1, 2**62)
         self.clock_every = p.declare("clock_every_steps", 10, "publish /clock every this many steps "
                                      "(nodes compute from message stamps; /clock only drives ROS time)", 1, 1000000)
+        self.wait_for_recorder = p.declare("wait_for_recorder", False, "wait for /recorder/ready before step 0")
         p.check_overrides()
 
         self.plant = build_plant(s)
@@ -71,6 +83,14 @@ class SimulatorNode(Node):
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
         self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", STEP_QOS) for nm in self.names]
         self.dist_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/disturbance", STEP_QOS) for nm in self.names]
+        self.truth_pubs = [self.create_publisher(Odometry, f"/{nm}/ground_truth", STEP_QOS) for nm in self.names]
+        self.applied_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/applied_wrench", STEP_QOS)
+                             for nm in self.names]
+        self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", STEP_QOS)
+        self.done_pub = self.create_publisher(UInt64, "/simulator/done", LATCHED)
+        self.recorder_ready = not self.wait_for_recorder
+        if self.wait_for_recorder:
+            self.create_subscription(Bool, "/recorder/ready", self._on_recorder_ready, LATCHED)
         for i, nm in enumerate(self.names):
             self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench", lambda m, i=i: self._on_cmd(i, m), STEP_QOS)
             self.create_subscription(PoseStamped, f"/{nm}/desired_pose", lambda m, i=i: self._on_desired(i, m), STEP_QOS)
@@ -101,6 +121,9 @@ class SimulatorNode(Node):
             f"{'real time x%g' % self.rate if self.realtime else 'lock-step'}; waiting for controllers")
 
     # --- start-up ----------------------------------------------------------------
+    def _on_recorder_ready(self, m: Bool) -> None:
+        self.recorder_ready = bool(m.data)
+
     def _ready(self) -> np.ndarray:
         return np.array([self.count_subscribers(f"/{nm}/odom") >= 1 and self.count_publishers(f"/{nm}/cmd_wrench") >= 1
                          for nm in self.names])
@@ -127,6 +150,8 @@ class SimulatorNode(Node):
         measured = self._measured
         d = self.plant.true_disturbance()
         for i in vessels:
+            if self.truth_pubs[i].get_subscription_count():
+                self.truth_pubs[i].publish(msg.odometry(stamp, self.names[i], self.plant.x[i]))
             self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
             if self.dist_pubs[i].get_subscription_count():      # for the recorder and tools only
                 self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
@@ -180,6 +205,13 @@ class SimulatorNode(Node):
             self._finish(exit_code=3)
             return
         self.acc.add(err, applied, missing)
+        stamp = self.clock.stamp(self.k)
+        for i, pub in enumerate(self.applied_pubs):
+            if pub.get_subscription_count():
+                pub.publish(msg.command(stamp, self.names[i], *applied[i]))
+        if missing.any():
+            # [step, vessel indices...]: self-describing, whatever order topics arrive in
+            self.missed_pub.publish(Int32MultiArray(data=[int(self.k)] + [int(i) for i in np.nonzero(missing)[0]]))
         self.has_cmd[:] = False
         self.has_desired[:] = False
         self.k += 1
@@ -204,6 +236,11 @@ class SimulatorNode(Node):
     def _watchdog(self) -> None:
         now = time.monotonic()
         if self.phase == "startup":
+            if not self.recorder_ready:
+                if now - self._t0_wall >= self.startup_timeout:
+                    self.get_logger().error(f"no /recorder/ready within {self.startup_timeout:g} s")
+                    self._finish(exit_code=1)
+                return
             ready = self._ready()
             if ready.all() or now - self._t0_wall >= self.startup_timeout:
                 self._start(ready)
@@ -252,6 +289,15 @@ class SimulatorNode(Node):
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
                                    f"({sim_t / max(wall, 1e-9):.1f}x real time)"
                                    + (f"; DEGRADED, missed steps {missed}" if missed else ""))
+        self.done_pub.publish(UInt64(data=self.k))
+        # let every subscriber (a recorder) acknowledge what was published before we exit
+        deadline = time.monotonic() + 3.0
+        for pub in [self.done_pub, *self.odom_pubs, *self.truth_pubs, *self.applied_pubs, *self.dist_pubs,
+                    self.missed_pub, self.clock_pub]:
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning("not every subscriber acknowledged the last messages")
+                break
         self.done_future.set_result(exit_code)
 
 

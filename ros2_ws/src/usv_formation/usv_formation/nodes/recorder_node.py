@@ -1,0 +1,215 @@
+"""The recorder node: every topic of a run into one rosbag2-compatible MCAP file.
+
+It subscribes to the serialized messages (no deserialization) of every topic the
+scenario's graph uses, plus any other topic it discovers, and writes them with
+bag.writer.BagWriter.  log_time is simulation time: the stamp in the message's
+header, read from its CDR bytes, or for unstamped types the newest stamp seen.
+
+Lock-step protocol with the simulator, so that nothing is lost:
+  * once every expected topic's subscription is matched to its publisher, it
+    publishes `/recorder/ready` (latched); the simulator waits for it;
+  * a repeat of the previous message on a topic (the simulator's retry) is dropped,
+    so per-step topics hold exactly one message per step;
+  * when `/simulator/done` (latched, the step count) arrives it waits until every
+    per-step topic holds that many messages (at most `drain_timeout_s`), finalizes
+    the file and exits 0.
+SIGINT/SIGTERM: keeps taking messages for up to 0.5 s, then finalizes (within 2 s).
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import struct
+import sys
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from std_msgs.msg import Bool, UInt64
+
+from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, make_executor, spin_until_done
+
+from ..bag.definitions import msg_text, normalize
+from ..bag.writer import BagWriter
+
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
+    "odom": "nav_msgs/msg/Odometry", "ground_truth": "nav_msgs/msg/Odometry",
+    "disturbance": "geometry_msgs/msg/WrenchStamped", "applied_wrench": "geometry_msgs/msg/WrenchStamped",
+    "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
+    "disturbance_estimate": "geometry_msgs/msg/WrenchStamped", "control_terms": "std_msgs/msg/Float64MultiArray",
+}
+LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+                 "leader_pose": "geometry_msgs/msg/PoseStamped"}
+
+
+def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
+    """(topic -> type for everything the graph publishes, the per-step topics among them)."""
+    topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray"}
+    for v in scenario.vessels:
+        topics.update({f"/{v.name}/{t}": ty for t, ty in VESSEL_TOPICS.items()})
+    topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})
+    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed")}
+    return topics, per_step
+
+
+def is_stamped(type_name: str) -> bool:
+    """True if the type's first field is a Header or a builtin Time (stamp at CDR offset 4)."""
+    for line in msg_text(type_name).splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            return line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time")
+    return False
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """sec (int32) and nanosec (uint32) right after the 4-byte CDR encapsulation header."""
+    fmt = "<iI" if data[1] == 1 else ">iI"
+    sec, nsec = struct.unpack_from(fmt, data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        p = DeclaredParameters(self)
+        path = p.declare("scenario", "", "scenario YAML file (required)")
+        out = p.declare("path", "", "output .mcap file (required)")
+        self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
+                                       "long for the last messages (wall s)", 0.0, 600.0)
+        p.check_overrides()
+        if not path or not out:
+            raise NodeSetupError("recorder: parameters 'scenario' and 'path' are required")
+        self.scenario = load_scenario(path)
+        self.topics, self.per_step = expected_topics(self.scenario)
+        self.writer = BagWriter(out)
+        self.sim_now = 0
+        self._last: dict[str, bytes] = {}
+        self._stamped: dict[str, bool] = {}
+        self.subs = {}
+        for topic, type_name in self.topics.items():
+            self._subscribe(topic, type_name, RECORD_QOS)
+        self.ready_pub = self.create_publisher(Bool, "/recorder/ready", LATCHED)
+        self.create_subscription(UInt64, "/simulator/done", self._on_done, LATCHED)
+        self.ready = False
+        self.done_steps: int | None = None
+        self.done_wall = 0.0
+        self.stop_wall: float | None = None
+        self.last_msg_wall = time.monotonic()
+        self.done_future = Future()
+        self.exit_code = 0
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._tick, clock=wall)
+        self.create_timer(1.0, self._discover, clock=wall)
+        self.get_logger().info(f"recording {len(self.topics)} topics of '{self.scenario.name}' to {out}")
+
+    def _subscribe(self, topic: str, type_name: str, qos) -> None:
+        pkg, _, name = normalize(type_name).split("/")
+        cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+        self.writer.add_topic(topic, type_name, [{"depth": qos.depth,
+                                                  "reliability": "reliable" if qos.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
+                                                  "durability": "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"}])
+        self._stamped[topic] = is_stamped(type_name)
+        self.subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic: self._on_message(t, data),
+                                                    qos, raw=True)
+
+    def _discover(self) -> None:
+        """Record topics nobody listed (rosout, parameter events, a user's own)."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or topic.startswith("/recorder/") or topic == "/simulator/done" or not types:
+                continue
+            try:
+                infos = self.get_publishers_info_by_topic(topic)
+                latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+                best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
+                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                self._subscribe(topic, types[0], qos)
+            except Exception as exc:  # a type we cannot import or define: skip it, say so once
+                self.subs[topic] = None
+                self.get_logger().warning(f"not recording {topic} ({types[0]}): {exc}")
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if data == self._last.get(topic):
+            return                      # the simulator's retry: the same message again
+        self._last[topic] = data
+        if self._stamped[topic] and len(data) >= 12:
+            t = cdr_stamp_ns(data)
+            self.sim_now = max(self.sim_now, t)
+        else:
+            t = self.sim_now
+        self.writer.write(topic, data, t)
+        self.last_msg_wall = time.monotonic()
+
+    def _on_done(self, m: UInt64) -> None:
+        self.done_steps, self.done_wall = int(m.data), time.monotonic()
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if not self.ready:
+            if all(s.get_publisher_count() >= 1 for t, s in self.subs.items() if t in self.topics and s):
+                self.ready = True
+                self.ready_pub.publish(Bool(data=True))
+                self.get_logger().info("all topics matched: ready")
+        if self.done_steps is not None:
+            have = min(self.writer.topics[t].count for t in self.per_step)
+            if have >= self.done_steps or now - self.done_wall > self.drain_timeout:
+                if have < self.done_steps:
+                    short = {t: self.writer.topics[t].count for t in self.per_step
+                             if self.writer.topics[t].count < self.done_steps}
+                    self.get_logger().warning(f"finalizing with fewer than {self.done_steps} messages on {short}")
+                self.finish()
+        if self.stop_wall is not None and (now - self.last_msg_wall > 0.2 or now - self.stop_wall > 0.5):
+            self.finish()
+
+    def request_stop(self, *_):
+        if self.stop_wall is None:
+            self.stop_wall = time.monotonic()
+
+    def finish(self) -> None:
+        if not self.done_future.done():
+            self.writer.close()
+            n = sum(t.count for t in self.writer.topics.values())
+            self.get_logger().info(f"wrote {n} messages on {len(self.writer.topics)} topics to {self.writer.path}")
+            self.done_future.set_result(True)
+
+
+def main(argv=None) -> int:
+    """Own signal handling: SIGINT/SIGTERM finalize the bag instead of dropping the context."""
+    argv = list(sys.argv if argv is None else argv)
+    kind = "events"
+    if "--executor" in argv:
+        i = argv.index("--executor")
+        kind = argv[i + 1] if i + 1 < len(argv) else ""
+        del argv[i:i + 2]
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        ex = make_executor(kind)
+        node = RecorderNode()
+        signal.signal(signal.SIGINT, node.request_stop)
+        signal.signal(signal.SIGTERM, node.request_stop)
+        ex.add_node(node)
+        spin_until_done(ex, node.done_future)
+        return node.exit_code
+    except (NodeSetupError, ScenarioError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
