@@ -32,6 +32,8 @@ done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
 
+[[ "$rate" =~ ^[0-9]*\.?[0-9]+$ ]] || { echo "error: rate must be a positive number, got '$rate'" >&2; exit 2; }
+[[ "$rate" == *.* ]] || rate="$rate.0"     # a ROS double parameter
 source "$HERE/env.sh"
 scenario="$(realpath -m "$scenario")"
 info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
@@ -98,7 +100,7 @@ if $record; then
   bag="$out/$name${lvtd_suffix}.mcap"
   rm -f "$bag"
   start recorder "$out/logs/recorder.log" "$bin_recorder" --executor "$executor" --ros-args \
-    -p scenario:="$scenario" -p path:="$bag"
+    -p scenario:="$scenario" -p path:="$bag" "${lvtd_args[@]}"
   rec_pid=${pids[-1]}; wait_rec=true
 fi
 while read -r vname role; do

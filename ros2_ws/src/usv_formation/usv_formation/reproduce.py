@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
@@ -106,7 +107,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="runs/reproduction", help="output folder")
     ap.add_argument("--scenarios", default="scenarios", help="folder with the scenario files")
     ap.add_argument("--sweeps", action="store_true", help="add the control-period and noise sweeps (slow)")
+    ap.add_argument("--from-runs", default=None, metavar="DIR",
+                    help="no simulation: tabulate DIR/<case>[_nolvtd]/metrics.json (scripts/reproduce_paper.sh)")
     args = ap.parse_args(argv)
+    if args.from_runs:
+        runs = Path(args.from_runs)
+        results = {}
+        for base, _ in CASES:
+            for lvtd in (True, False):
+                f = runs / f"{base}{'' if lvtd else '_nolvtd'}" / "metrics.json"
+                if not f.is_file():
+                    print(f"error: {f}: missing (run scripts/reproduce_paper.sh first)", file=sys.stderr)
+                    return 2
+                results[base, lvtd] = json.loads(f.read_text())
+        table = comparison(results)
+        (runs / "comparison.md").write_text(table)
+        print(table)
+        return 0
     out = Path(args.out)
     results = {}
     for base, _ in CASES:

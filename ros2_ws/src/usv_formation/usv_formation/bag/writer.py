@@ -15,6 +15,7 @@ everything but the chunk being filled can be read back (reader.read_bag).
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,6 +105,14 @@ class BagWriter:
         cid = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
                                             metadata={"offered_qos_profiles": qos, "topic_type_hash": ""})
         self.topics[topic] = _Topic(topic, type_name, cid, qos)
+
+    def add_run_info(self, info: dict, scenario_file: str | None = None) -> None:
+        """Metadata record `usv_formation` (JSON values) and the scenario file as an attachment."""
+        self._writer.add_metadata("usv_formation", {k: json.dumps(v) for k, v in info.items()})
+        if scenario_file:
+            data = Path(scenario_file).read_bytes()
+            self._writer.add_attachment(create_time=time.time_ns(), log_time=0, name=Path(scenario_file).name,
+                                        media_type="application/yaml", data=data)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         t = self.topics[topic]

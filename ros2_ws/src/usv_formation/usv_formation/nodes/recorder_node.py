@@ -85,12 +85,18 @@ class RecorderNode(Node):
         out = p.declare("path", "", "output .mcap file (required)")
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
-        p.check_overrides()
         if not path or not out:
             raise NodeSetupError("recorder: parameters 'scenario' and 'path' are required")
         self.scenario = load_scenario(path)
+        self.lvtd = p.declare("lvtd", self.scenario.lvtd, "label stored in the bag: did the controllers use the LVTD")
+        p.check_overrides()
         self.topics, self.per_step = expected_topics(self.scenario)
         self.writer = BagWriter(out)
+        # what the analyzer needs to recompute metrics.json, and the scenario file itself
+        s = self.scenario
+        self.writer.add_run_info({"scenario": s.name, "lvtd": self.lvtd, "control_period_s": s.control_period,
+                                  "band_m": s.band_m, "vessels": [[v.name, v.role] for v in s.vessels]},
+                                 scenario_file=path)
         self.sim_now = 0
         self._last: dict[str, bytes] = {}
         self._stamped: dict[str, bool] = {}

@@ -1,0 +1,241 @@
+"""`analyze BAG.mcap [--compare OTHER.mcap] [--out DIR]`: metrics and figures from a bag.
+
+Reads a recorded run without a live ROS graph and
+  * recomputes metrics.json from the true state (`ground_truth`), the desired
+    points (`desired_pose`), the applied commands (`applied_wrench`) and the missed
+    steps (`/simulator/missed`), with the same accumulator the live run used, so the
+    numbers equal the live run's;
+  * draws the paper's figures as PNG: trajectories (Fig. 2/7), states against
+    desired (Fig. 3/8), observer estimate against true disturbance (Fig. 4/9),
+    surge force and yaw moment (Fig. 5/10) and, with --compare, the position error
+    of the two runs (Fig. 6/11; e.g. with and without LVTD).
+A truncated or damaged bag is analyzed as far as it can be read, with a warning.
+Exit: 0 done, 2 not a readable bag, 4 analyzed with parts missing.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
+from usv_sim.core.world import quaternion_to_yaw
+
+from .bag.reader import BagContents, BagError, read_bag
+
+
+@dataclass
+class Run:
+    """A bag turned into per-step arrays (step k on the rows, vessels on the columns)."""
+
+    info: dict
+    bag: BagContents
+    t: np.ndarray            # (K,) [s]
+    state: np.ndarray        # (K, n, 6) true state
+    desired: np.ndarray      # (K, n, 2)
+    tau: np.ndarray          # (K, n, 2) applied
+    d_true: np.ndarray       # (K, n, 3)
+    d_hat: np.ndarray        # (K, n, 3)
+    missed: np.ndarray       # (K, n) bool
+
+    @property
+    def names(self) -> list[str]:
+        return [v[0] for v in self.info["vessels"]]
+
+
+def load_run(path) -> Run:
+    bag = read_bag(path)
+    if "usv_formation" not in bag.metadata:
+        raise BagError(f"{path}: no 'usv_formation' metadata record: not recorded by this project's recorder")
+    info = {k: json.loads(v) for k, v in bag.metadata["usv_formation"].items()}
+    dt_ns = int(round(info["control_period_s"] * 1e9))
+    names = [v[0] for v in info["vessels"]]
+    n = len(names)
+
+    def steps(topic):
+        return [(int((lt + dt_ns // 2) // dt_ns), m) for lt, m in bag.decoded(topic)] if topic in bag.topics else []
+
+    truth = [steps(f"/{nm}/ground_truth") for nm in names]
+    K = min((max((k for k, _ in tr), default=-1) + 1) for tr in truth)
+    if K <= 0:
+        raise BagError(f"{path}: no ground_truth messages: nothing to analyze")
+    state = np.full((K, n, 6), np.nan)
+    desired = np.full((K, n, 2), np.nan)
+    tau = np.zeros((K, n, 2))
+    d_true = np.full((K, n, 3), np.nan)
+    d_hat = np.full((K, n, 3), np.nan)
+    missed = np.zeros((K, n), bool)
+    for i, nm in enumerate(names):
+        for k, m in truth[i]:
+            if k < K:
+                p, q, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+                state[k, i] = (p.x, p.y, quaternion_to_yaw(q.z, q.w), tw.linear.x, tw.linear.y, tw.angular.z)
+        for k, m in steps(f"/{nm}/desired_pose"):
+            if k < K:
+                desired[k, i] = (m.pose.position.x, m.pose.position.y)
+        for k, m in steps(f"/{nm}/applied_wrench"):
+            if k < K:
+                tau[k, i] = (m.wrench.force.x, m.wrench.torque.z)
+        for src, dst in ((f"/{nm}/disturbance", d_true), (f"/{nm}/disturbance_estimate", d_hat)):
+            for k, m in steps(src):
+                if k < K:
+                    dst[k, i] = (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+    if "/simulator/missed" in bag.topics:
+        for _, m in bag.decoded("/simulator/missed"):
+            k, idx = m.data[0], list(m.data[1:])
+            if k < K:
+                missed[k, idx] = True
+    state[:, :, 2] = np.unwrap(state[:, :, 2], axis=0) if np.isfinite(state[:, :, 2]).all() else state[:, :, 2]
+    return Run(info, bag, np.arange(K) * info["control_period_s"], state, desired, tau, d_true, d_hat, missed)
+
+
+def position_error(run: Run) -> np.ndarray:
+    """(K, n): distance to the desired point, holding the last one where a step has none."""
+    desired = run.desired.copy()
+    for k in range(1, len(desired)):
+        gap = np.isnan(desired[k, :, 0])
+        desired[k, gap] = desired[k - 1, gap]
+    return np.hypot(run.state[:, :, 0] - desired[:, :, 0], run.state[:, :, 1] - desired[:, :, 1])
+
+
+def metrics_of(run: Run) -> dict:
+    acc = MetricsAccumulator(run.names, [v[1] for v in run.info["vessels"]], run.info["control_period_s"],
+                             run.info["band_m"])
+    err = position_error(run)
+    for k in range(len(run.t)):
+        acc.add(err[k], run.tau[k], run.missed[k])
+    return acc.result(run.info["scenario"], run.info["lvtd"])
+
+
+def figures(run: Run, out: Path, other: Run | None = None) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    label = f"{run.info['scenario']} (LVTD {'on' if run.info['lvtd'] else 'off'})"
+
+    def save(fig, name):
+        fig.tight_layout()
+        p = out / name
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+
+    # Fig. 2/7: trajectories
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for i, nm in enumerate(run.names):
+        line, = ax.plot(run.state[:, i, 0], run.state[:, i, 1], label=f"{nm}")
+        ax.plot(run.desired[:, i, 0], run.desired[:, i, 1], "--", color=line.get_color(), lw=0.8,
+                label=f"{nm} desired")
+        ax.plot(run.state[0, i, 0], run.state[0, i, 1], "o", color=line.get_color())
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"Formation trajectories: {label}")
+    ax.legend(fontsize=7)
+    save(fig, "trajectories.png")
+
+    # Fig. 3/8: states against desired
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    units = [("x", "m"), ("y", "m"), ("psi", "rad"), ("u", "m/s"), ("v", "m/s"), ("r", "rad/s")]
+    for j, (ax, (q, u)) in enumerate(zip(axes.T.flat, units)):
+        for i, nm in enumerate(run.names):
+            line, = ax.plot(run.t, run.state[:, i, j], lw=1, label=nm)
+            if j < 2:
+                ax.plot(run.t, run.desired[:, i, j], "--", lw=0.8, color=line.get_color())
+        ax.set_ylabel(f"{q} [{u}]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"States (solid) and desired positions (dashed): {label}")
+    save(fig, "states.png")
+
+    # Fig. 4/9: observer
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for j, (ax, (q, u)) in enumerate(zip(axes, [("d_u", "N"), ("d_v", "N"), ("d_r", "N m")])):
+        ax.plot(run.t, run.d_true[:, 0, j], "k", lw=1.5, label="true")
+        for i, nm in enumerate(run.names):
+            ax.plot(run.t, run.d_hat[:, i, j], lw=0.8, label=f"{nm} estimate")
+        ax.set_ylabel(f"{q} [{u}]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Disturbance observer, eq. (9): {label}")
+    save(fig, "disturbance_observer.png")
+
+    # Fig. 5/10: commands
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for j, (ax, (q, u)) in enumerate(zip(axes, [("tau_u", "N"), ("tau_r", "N m")])):
+        for i, nm in enumerate(run.names):
+            ax.plot(run.t, run.tau[:, i, j], lw=0.8, label=nm)
+        ax.set_ylabel(f"{q} [{u}]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Surge force and yaw moment: {label}")
+    save(fig, "commands.png")
+
+    # Fig. 6/11: position error comparison
+    if other is not None:
+        fig, axes = plt.subplots(len(run.names), 1, figsize=(10, 2.4 * len(run.names)), sharex=True, squeeze=False)
+        e1, e2 = position_error(run), position_error(other)
+        olabel = f"LVTD {'on' if other.info['lvtd'] else 'off'}"
+        for i, (ax, nm) in enumerate(zip(axes[:, 0], run.names)):
+            ax.plot(run.t, e1[:, i], lw=1, label=f"LVTD {'on' if run.info['lvtd'] else 'off'}")
+            if nm in other.names:
+                ax.plot(other.t, e2[:, other.names.index(nm)], lw=1, label=olabel)
+            ax.axhline(run.info["band_m"], color="grey", ls=":", lw=0.8)
+            ax.set_ylabel(f"{nm} error [m]")
+            ax.set_yscale("log")
+            ax.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=7)
+        axes[-1, 0].set_xlabel("t [s]")
+        fig.suptitle(f"Position error, eq. (7): {run.info['scenario']}")
+        save(fig, "position_error_comparison.png")
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="analyze", description=__doc__.split("\n")[0])
+    ap.add_argument("bag")
+    ap.add_argument("--compare", default=None, help="a second bag (e.g. the same scenario without LVTD)")
+    ap.add_argument("--out", default=None, help="output folder (default: <bag folder>/analysis)")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        run = load_run(args.bag)
+        other = load_run(args.compare) if args.compare else None
+    except BagError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    incomplete = False
+    for r, p in ((run, args.bag), (other, args.compare)):
+        if r is not None and r.bag.problems:
+            incomplete = True
+            for problem in r.bag.problems:
+                print(f"warning: {p}: {problem}", file=sys.stderr)
+            print(f"warning: {p}: analyzing the {len(r.t)} steps that could be read", file=sys.stderr)
+    out = Path(args.out or Path(args.bag).resolve().parent / "analysis")
+    out.mkdir(parents=True, exist_ok=True)
+    m = metrics_of(run)
+    write_metrics(m, out / "metrics.json")
+    print(summary_table(m))
+    if other is not None:
+        mo = metrics_of(other)
+        write_metrics(mo, out / "metrics_compare.json")
+        print()
+        print(summary_table(mo))
+    if not args.no_figures:
+        for p in figures(run, out, other):
+            print(f"wrote {p}")
+    return 4 if incomplete else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
