@@ -28,9 +28,17 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
     assert "follower_2" in r.stdout                    # the summary table
     assert "real-time factor" in r.stderr or "done:" in r.stderr
-    for node in ("simulator", "leader", "follower_1", "follower_2"):
+    for node in ("simulator", "leader", "follower_1", "follower_2", "recorder"):
         assert (tmp_path / "out" / "logs" / f"{node}.log").exists()
     assert not _no_orphans()
+    # the run was recorded; the bag's analysis gives the live numbers
+    bag = tmp_path / "out" / "straight_triangle_nolvtd.mcap"
+    a = subprocess.run([str(repo / "scripts" / "analyze.sh"), str(bag), "--out", str(tmp_path / "an")],
+                       capture_output=True, text=True, timeout=300)
+    assert a.returncode == 0, a.stderr[-2000:]
+    assert_same_metrics(json.loads((tmp_path / "an" / "metrics.json").read_text()), ros, tol=0.0)
+    for fig in ("trajectories", "states", "disturbance_observer", "commands"):
+        assert (tmp_path / "an" / f"{fig}.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("args, expect", [

@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import rclpy
@@ -59,6 +60,12 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
         for n in nodes:
             ex.add_node(n)
         spin_until_done(ex, nodes[0].done_future, context=ctx)
+        # extra nodes that finish by themselves (a recorder draining its queue) get 10 s more
+        deadline = time.monotonic() + 10.0
+        for n in nodes[len(names) + 2:]:
+            fut = getattr(n, "done_future", None)
+            while fut is not None and not fut.done() and ctx.ok() and time.monotonic() < deadline:
+                ex.spin_until_future_complete(fut, timeout_sec=0.25)
         return nodes[0].exit_code if nodes[0].done_future.done() else 130
     finally:
         if ex is not None:

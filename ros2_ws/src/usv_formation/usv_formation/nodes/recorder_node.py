@@ -83,6 +83,8 @@ class RecorderNode(Node):
         p = DeclaredParameters(self)
         path = p.declare("scenario", "", "scenario YAML file (required)")
         out = p.declare("path", "", "output .mcap file (required)")
+        chunk = p.declare("chunk_size", 256 * 1024, "MCAP chunk size [bytes]: a crash loses at most one chunk",
+                          1024, 1 << 30)
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
         if not path or not out:
@@ -91,7 +93,7 @@ class RecorderNode(Node):
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "label stored in the bag: did the controllers use the LVTD")
         p.check_overrides()
         self.topics, self.per_step = expected_topics(self.scenario)
-        self.writer = BagWriter(out)
+        self.writer = BagWriter(out, chunk_size=chunk)
         # what the analyzer needs to recompute metrics.json, and the scenario file itself
         s = self.scenario
         self.writer.add_run_info({"scenario": s.name, "lvtd": self.lvtd, "control_period_s": s.control_period,

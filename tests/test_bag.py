@@ -1,0 +1,243 @@
+"""Recording to rosbag2-compatible MCAP, reading back, analysis, replay, damaged files."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from rosutil import private_domain
+from test_ros_graph import assert_same_metrics
+from usv_formation.analyze import load_run, metrics_of
+from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text
+from usv_formation.bag.reader import BagError, read_bag
+from usv_formation.core.runner import run_headless
+from usv_formation.inprocess import run_graph
+from usv_formation.nodes.recorder_node import RecorderNode, expected_topics
+from usv_sim.core.scenario import load_scenario
+from rclpy.parameter import Parameter
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _slow_definition(type_name, seen=None):
+    """Obvious reference: the .msg text, then each not-yet-seen dependency, recursively."""
+    seen = set() if seen is None else seen
+    text = msg_text(type_name)
+    for dep in dependencies(type_name):
+        if dep not in seen:
+            seen.add(dep)
+            text += "\n" + "=" * 80 + "\n" + f"MSG: {dep}\n" + _slow_definition(dep, seen)
+    return text
+
+
+@pytest.mark.parametrize("type_name", ["nav_msgs/msg/Odometry", "geometry_msgs/msg/WrenchStamped",
+                                       "trajectory_msgs/msg/MultiDOFJointTrajectory", "std_msgs/msg/Float64MultiArray"])
+def test_schema_text_holds_every_nested_type_once(type_name):
+    text = full_definition(type_name)
+    assert text == _slow_definition(type_name)
+    names = [line[5:] for line in text.splitlines() if line.startswith("MSG: ")]
+    assert len(names) == len(set(names))
+    assert DELIMITER.strip() == "=" * 80
+    if type_name == "nav_msgs/msg/Odometry":
+        assert set(names) == {"std_msgs/msg/Header", "builtin_interfaces/msg/Time",
+                              "geometry_msgs/msg/PoseWithCovariance", "geometry_msgs/msg/Pose",
+                              "geometry_msgs/msg/Point", "geometry_msgs/msg/Quaternion",
+                              "geometry_msgs/msg/TwistWithCovariance", "geometry_msgs/msg/Twist",
+                              "geometry_msgs/msg/Vector3"}
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory, line_path):
+    """A 1.5 s run of case 2, all nodes and the recorder in one process."""
+    tmp = tmp_path_factory.mktemp("rec")
+    scen = tmp / "short.yaml"
+    scen.write_text(f"base: {line_path}\nduration: 1.5\nnoise: {{position: 0.01, sway: 0.002}}\n")
+    bag = tmp / "run.mcap"
+    recorders = []
+
+    def recorder(ctx):
+        r = RecorderNode(context=ctx, parameter_overrides=[Parameter("scenario", value=str(scen)),
+                                                           Parameter("path", value=str(bag)),
+                                                           Parameter("chunk_size", value=4096)])
+        recorders.append(r)
+        return [r]
+
+    with private_domain() as domain:
+        code = run_graph(scen, domain, tmp / "metrics.json", sim_params={"wait_for_recorder": True},
+                         extra_nodes=recorder)
+    assert code == 0
+    # the recorder finalizes itself once it holds every step; in-process it shares the executor
+    assert recorders[0].done_future.done() or recorders[0].finish() is None
+    return scen, bag, json.loads((tmp / "metrics.json").read_text())
+
+
+def test_every_step_is_in_the_bag(recorded):
+    scen, bag_path, _ = recorded
+    bag = read_bag(bag_path)
+    assert bag.complete and not bag.problems
+    assert bag.profile == "ros2"
+    _, per_step = expected_topics(load_scenario(scen))
+    for topic in per_step:
+        assert bag.count(topic) == 150, topic
+    assert bag.count("/clock") == 15          # every 10 steps
+    for topic, meta in bag.channel_metadata.items():
+        assert "offered_qos_profiles" in meta
+    md = bag.rosbag2_metadata["rosbag2_bagfile_information"]
+    assert md["version"] == 9 and md["storage_identifier"] == "mcap" and md["ros_distro"] == "jazzy"
+    assert md["message_count"] == sum(bag.count(t) for t in bag.topics)
+    assert {t["topic_metadata"]["name"] for t in md["topics_with_message_count"]} == set(bag.topics)
+
+
+def test_independent_decoder_reads_what_was_sent(recorded):
+    """mcap-ros2-support decodes from our schema text; values equal the headless run's, bit for bit."""
+    scen, bag_path, _ = recorded
+    headless = run_headless(load_scenario(scen))
+    names = [v.name for v in headless.scenario.vessels]
+    truth = {nm: [] for nm in names}
+    cmds = {nm: [] for nm in names}
+    with open(bag_path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+            vessel, _, leaf = channel.topic.strip("/").partition("/")
+            if leaf == "ground_truth":
+                truth[vessel].append((decoded.pose.pose.position.x, decoded.pose.pose.position.y,
+                                      decoded.twist.twist.linear.x, decoded.twist.twist.angular.z))
+                assert message.log_time == decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec
+            elif leaf == "applied_wrench":
+                cmds[vessel].append((decoded.wrench.force.x, decoded.wrench.torque.z))
+    for i, nm in enumerate(names):
+        got = np.array(truth[nm])
+        assert np.array_equal(got[:, :2], headless.series[:, i, :2])
+        assert np.array_equal(got[:, 2], headless.series[:, i, 3]) and np.array_equal(got[:, 3], headless.series[:, i, 5])
+        assert np.array_equal(np.array(cmds[nm]), headless.series[:, i, 8:10])
+
+
+def test_analyze_gives_the_live_metrics(recorded):
+    scen, bag_path, live = recorded
+    assert_same_metrics(metrics_of(load_run(bag_path)), live, tol=0.0)
+
+
+def test_truncated_bag_is_read_up_to_the_last_chunk(recorded, tmp_path):
+    _, bag_path, _ = recorded
+    data = bag_path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    bag = read_bag(cut)
+    assert not bag.complete and any("ends or breaks" in p for p in bag.problems)
+    full = read_bag(bag_path)
+    n_cut = sum(bag.count(t) for t in bag.topics)
+    assert 0 < n_cut < sum(full.count(t) for t in full.topics)
+    r = subprocess.run([str(REPO / "scripts" / "analyze.sh"), str(cut), "--out", str(tmp_path / "a"), "--no-figures"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 4, r.stderr
+    assert "warning:" in r.stderr and "Traceback" not in r.stderr
+    m = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    assert 0 < m["duration_s"] < 1.5
+
+
+def test_damaged_chunk_is_skipped_and_reported(recorded, tmp_path):
+    _, bag_path, _ = recorded
+    data = bytearray(bag_path.read_bytes())
+    full = read_bag(bag_path)
+    # flip bytes in the middle of the file (inside a compressed chunk)
+    mid = len(data) // 3
+    data[mid:mid + 16] = bytes(16)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    bag = read_bag(bad)
+    assert not bag.complete and bag.problems
+    n = sum(bag.count(t) for t in bag.topics)
+    assert 0 < n < sum(full.count(t) for t in full.topics)
+
+
+@pytest.mark.parametrize("content", [b"", b"not an mcap file at all", b"\x89MCAP0\r\n" + b"\x00" * 5])
+def test_not_a_bag(tmp_path, content):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(content)
+    if content.startswith(b"\x89MCAP0"):
+        assert read_bag(p).problems
+    else:
+        with pytest.raises(BagError, match="not an MCAP file"):
+            read_bag(p)
+    r = subprocess.run([str(REPO / "scripts" / "analyze.sh"), str(p)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.startswith("error: ") and "Traceback" not in r.stderr
+
+
+def _recorder_process(tmp_path, scen, bag, domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    exe = REPO / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "recorder"
+    return subprocess.Popen([str(exe), "--ros-args", "-p", f"scenario:={scen}", "-p", f"path:={bag}",
+                             "-p", "chunk_size:=2048"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def _feed(domain, seconds):
+    """Publish odometry on /leader/odom for a while (a stand-in for the simulator)."""
+    code = f"""
+import time, rclpy
+from rclpy.context import Context
+from nav_msgs.msg import Odometry
+from usv_sim.nodes.common import STEP_QOS
+ctx = Context(); rclpy.init(context=ctx, domain_id={domain})
+n = rclpy.create_node("feeder", context=ctx)
+pub = n.create_publisher(Odometry, "/leader/odom", STEP_QOS)
+t0 = time.time()
+while pub.get_subscription_count() < 1 and time.time() - t0 < 10: time.sleep(0.05)
+time.sleep(0.3)
+m = Odometry(); k = 0
+while time.time() - t0 < {seconds}:
+    m.header.stamp.nanosec = (k % 100) * 10_000_000; m.header.stamp.sec = k // 100
+    m.pose.pose.position.x = float(k); pub.publish(m); k += 1; time.sleep(0.002)
+print(k)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    return int(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_finalizes_a_complete_file_within_2_s(tmp_path, line_path, sig):
+    bag = tmp_path / "sig.mcap"
+    with private_domain() as domain:
+        proc = _recorder_process(tmp_path, line_path, bag, domain)
+        try:
+            sent = _feed(domain, 2.0)
+            t0 = time.monotonic()
+            proc.send_signal(sig)
+            proc.wait(timeout=5)
+            elapsed = time.monotonic() - t0
+        finally:
+            proc.kill()
+    assert proc.returncode == 0
+    assert elapsed < 2.0
+    b = read_bag(bag)
+    assert b.complete and not b.problems
+    assert b.count("/leader/odom") == sent
+
+
+def test_sigkill_loses_at_most_the_last_chunk(tmp_path, line_path):
+    bag = tmp_path / "kill.mcap"
+    with private_domain() as domain:
+        proc = _recorder_process(tmp_path, line_path, bag, domain)
+        try:
+            sent = _feed(domain, 2.0)
+            time.sleep(0.3)
+            proc.kill()
+            proc.wait(timeout=5)
+        finally:
+            proc.kill()
+    b = read_bag(bag)
+    assert not b.complete and b.problems
+    got = b.count("/leader/odom")
+    # only the chunk being filled (2 KiB: a few odometry messages) may be lost; the rest is there, in order
+    assert sent - 10 <= got <= sent
+    xs = [float(i) for i in range(got)]
+    assert [m.pose.pose.position.x for _, m in b.decoded("/leader/odom")] == xs
