@@ -113,7 +113,9 @@ class ControllerNode(Node):
                 strict = GAIN_BOUNDS[prm.name][0]
                 value = float(prm.value)
                 if strict and not value > 0.0:
-                    return SetParametersResult(successful=False, reason=f"{prm.name} must be > 0, got {value:g}")
+                    reason = f"{prm.name} must be > 0, got {value:g}; keeping {getattr(self.controller.g, prm.name):g}"
+                    self.get_logger().warning(f"refused: {reason}")
+                    return SetParametersResult(successful=False, reason=reason)
                 changes[prm.name] = value
         if changes:
             c = self.controller

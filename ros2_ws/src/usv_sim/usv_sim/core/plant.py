@@ -81,11 +81,16 @@ class FleetPlant:
         return self.x + self._rng.standard_normal(self.x.shape) * self._noise_std
 
     def apply_limits(self, tau_cmd: np.ndarray) -> np.ndarray:
-        """What the actuators deliver for a command (n, 2): a non-finite command gives zero thrust."""
-        tau_cmd = np.where(np.isfinite(tau_cmd), tau_cmd, 0.0)
+        """What the actuators deliver for a command (n, 2): rate limit, then saturation.
+
+        A non-finite command is rejected: that axis gives zero thrust at once (a safety
+        cut-off, not rate-limited).
+        """
+        bad = ~np.isfinite(tau_cmd)
+        tau_cmd = np.where(bad, 0.0, tau_cmd)
         tu, tr = limit_command(tau_cmd[:, 0], tau_cmd[:, 1], self.tau[:, 0], self.tau[:, 1],
                                self.limits, self.dt)
-        return np.stack([tu, tr], axis=1)
+        return np.where(bad, 0.0, np.stack([tu, tr], axis=1))
 
     def step(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Apply the commands (n, 2) over [t_k, t_k + dt); returns the applied commands."""
@@ -108,5 +113,8 @@ class FleetPlant:
         bad = ~np.isfinite(x) | (np.abs(x) > STATE_BOUNDS)
         bad[:, PSI] = ~np.isfinite(x[:, PSI])      # heading is not wrapped; only finiteness counts
         if np.any(bad):
-            i, j = np.argwhere(bad)[0]
+            # name the cause before its symptom: velocities first, then positions and heading
+            order = [3, 4, 5, 0, 1, 2]
+            i, jj = np.argwhere(bad[:, order])[0]
+            j = order[jj]
             raise DivergenceError(self.names[i], STATE_NAMES[j], float(x[i, j]), self.k, STATE_BOUNDS[j])

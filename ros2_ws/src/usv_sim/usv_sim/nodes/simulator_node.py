@@ -104,6 +104,8 @@ class SimulatorNode(Node):
         self.last_cmd_wall = np.full(n, -math.inf)
         self.last_desired = np.full((n, 2), np.nan)
         self.degraded = np.zeros(n, bool)
+        self.extra_publishers: dict[str, int] = {}   # vessel -> most publishers seen on its cmd_wrench
+        self._last_graph_check = 0.0
         self.missed = np.zeros(n, dtype=np.int64)
         self._measured, self._measured_k = None, -1
         self.phase = "startup"
@@ -159,6 +161,10 @@ class SimulatorNode(Node):
 
     def _on_cmd(self, i: int, m: WrenchStamped) -> None:
         tau = (m.wrench.force.x, m.wrench.torque.z)
+        if not (math.isfinite(tau[0]) and math.isfinite(tau[1])):
+            # the actuator gives zero thrust for it (FleetPlant.apply_limits); say so, once a second
+            self.get_logger().warning(f"{self.names[i]}: non-finite command {tau}: zero thrust",
+                                      throttle_duration_sec=1.0)
         if self.realtime:
             self.last_cmd[i] = tau
             self.last_cmd_wall[i] = time.monotonic()
@@ -247,6 +253,9 @@ class SimulatorNode(Node):
             return
         if self.phase != "running":
             return
+        if now - self._last_graph_check >= 1.0:
+            self._last_graph_check = now
+            self._check_intruders()
         if self.progress_s > 0 and now - self._last_progress >= self.progress_s:
             self._last_progress = now
             t = self.k * self.scenario.control_period
@@ -271,13 +280,26 @@ class SimulatorNode(Node):
             retry[0] |= waiting[1:].any()
             self._publish_step(np.nonzero(retry)[0])
 
+    def _check_intruders(self) -> None:
+        """More than one publisher on a vessel's cmd_wrench: someone else is steering it."""
+        for nm in self.names:
+            count = self.count_publishers(f"/{nm}/cmd_wrench")
+            if count > 1 and count > self.extra_publishers.get(nm, 1):
+                self.extra_publishers[nm] = count
+                nodes = [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                         for i in self.get_publishers_info_by_topic(f"/{nm}/cmd_wrench")]
+                self.get_logger().error(f"/{nm}/cmd_wrench has {count} publishers ({', '.join(nodes)}): "
+                                        "the run is marked in metrics.json (extra_publishers)")
+
     def _finish(self, exit_code: int = 0) -> None:
         self.phase = "done"
         self.exit_code = exit_code
         wall = time.monotonic() - self._t0_wall
         sim_t = self.k * self.scenario.control_period
         if self.acc.count:
-            metrics = self.acc.result(self.scenario.name, self.lvtd)
+            self._check_intruders()
+            metrics = self.acc.result(self.scenario.name, self.lvtd,
+                                      extra={"extra_publishers": self.extra_publishers} if self.extra_publishers else None)
             if self.metrics_path:
                 write_metrics(metrics, self.metrics_path)
                 # timing apart from metrics.json, which must equal the headless run's

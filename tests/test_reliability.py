@@ -1,0 +1,114 @@
+"""Failing safely: non-finite commands, divergence, parameter refusal, intruding publishers."""
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from rosutil import private_domain
+from test_ros_graph import run_in_process
+from usv_formation.nodes.follower_node import FollowerNode
+from usv_sim.core.actuator import ActuatorLimits
+from usv_sim.core.disturbance import DisturbanceSpec, FleetDisturbance
+from usv_sim.core.model import VesselParams
+from usv_sim.core.plant import DivergenceError, FleetPlant
+
+
+def _plant(x0, dt=0.01):
+    n = len(x0)
+    return FleetPlant([f"v{i}" for i in range(n)], x0, [VesselParams()] * n,
+                      [ActuatorLimits(30, 20, 150, 100)] * n, FleetDisturbance([DisturbanceSpec()] * n), dt)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_command_gives_zero_thrust_and_finite_state(bad):
+    p = _plant([[0, 0, 0, 1, 0, 0], [0, 5, 0, 1, 0, 0]])
+    p.tau[:] = [[10.0, 5.0], [10.0, 5.0]]     # previous command: the rate limit must not hold it either
+    applied = p.step(np.array([[bad, 1.0], [1.0, bad]]))
+    assert applied[0, 0] == 0.0 and applied[1, 1] == 0.0
+    # the finite axes are still rate-limited from the previous command: 5 - 1 N m, 10 - 1.5 N
+    assert applied[0, 1] == 4.0 and applied[1, 0] == 8.5
+    for _ in range(100):
+        p.step(np.array([[bad, bad], [bad, bad]]))
+    assert np.all(np.isfinite(p.x))
+
+
+def test_divergence_names_vessel_quantity_and_step():
+    p = _plant([[0, 0, 0, 1, 0, 0], [0, 5, 0, 49.99, 0, 0]])
+    p.params = type(p.params)(**{**p.params.__dict__, "m11": np.array([25.8, 1e-6])})   # a broken hull
+    with pytest.raises(DivergenceError) as err:
+        for _ in range(10):
+            p.step(np.array([[0.0, 0.0], [30.0, 0.0]]))
+    e = err.value
+    assert e.vessel == "v1" and e.quantity == "u" and e.step >= 1
+    assert "vessel 'v1' diverged at step" in str(e) and "|u| <= 50" in str(e)
+
+
+def test_headless_divergence_exits_3_with_names(repo, tmp_path, line_path):
+    import subprocess
+    p = tmp_path / "div.yaml"
+    p.write_text(f"base: {line_path}\nmodel: {{m11: 0.0001, d11: 0.0, d11_abs: 0.0}}\nduration: 5.0\n")
+    r = subprocess.run([str(repo / "scripts" / "simulate.sh"), str(p), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 3, r.stderr
+    assert "diverged at step" in r.stderr and "vessel '" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_running_node_refuses_out_of_range_gains(circle_path):
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = FollowerNode(context=ctx, namespace="/follower_1",
+                                parameter_overrides=[Parameter("scenario", value=str(circle_path))])
+            try:
+                k1 = node.get_parameter("k1").value
+                for name, value in (("k1", -1.0), ("T1", 0.0), ("eta2", 2e6)):
+                    result = node.set_parameters([Parameter(name, value=value)])[0]
+                    assert not result.successful, name
+                assert node.get_parameter("k1").value == k1 == node.controller.g.k1
+                ok = node.set_parameters([Parameter("k1", value=5.0)])[0]
+                assert ok.successful and node.controller.g.k1 == 5.0
+                assert not node.set_parameters([Parameter("lockstep", value=False)])[0].successful  # read-only
+            finally:
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+
+
+def test_unknown_parameter_is_an_error(circle_path):
+    from usv_sim.nodes.common import NodeSetupError
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            with pytest.raises(NodeSetupError, match="unknown parameter.*gain_k9"):
+                FollowerNode(context=ctx, namespace="/follower_1",
+                             parameter_overrides=[Parameter("scenario", value=str(circle_path)),
+                                                  Parameter("gain_k9", value=1.0)])
+            with pytest.raises(NodeSetupError, match="namespace '/follower_2' must be the vessel's name"):
+                FollowerNode(context=ctx, namespace="/follower_2",
+                             parameter_overrides=[Parameter("scenario", value=str(circle_path)),
+                                                  Parameter("vessel", value="follower_1")])
+        finally:
+            rclpy.try_shutdown(context=ctx)
+
+
+def test_second_publisher_on_cmd_wrench_is_reported(tmp_path, line_path):
+    from geometry_msgs.msg import WrenchStamped
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.5\n")
+
+    def intruder(ctx):
+        n = rclpy.create_node("intruder", context=ctx)
+        n.create_publisher(WrenchStamped, "/follower_1/cmd_wrench", 10)
+        return [n]
+
+    from usv_formation.inprocess import run_graph
+    import json
+    with private_domain() as domain:
+        assert run_graph(p, domain, tmp_path / "m.json", extra_nodes=intruder) == 0
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["extra_publishers"] == {"follower_1": 2}
