@@ -83,14 +83,17 @@ class FollowerNode(ControllerNode):
         fresh = self.latest_leader is not None and time.monotonic() - self.latest_leader_wall <= self.leader_timeout
         if not fresh:
             if not self.stale:
-                self.get_logger().warning(f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
+                if self.latest_leader is None:
+                    self.get_logger().info("no leader state yet: holding zero thrust")
+                else:
+                    self.get_logger().warning(f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
                 self.stale = True
             self.controller.reset()         # re-initialise from the state when the leader is back
             stamp = self.clock.stamp(k)
             self.cmd_pub.publish(msg.command(stamp, self.vessel.name, 0.0, 0.0))
             return
         if self.stale:
-            self.get_logger().info("leader state fresh again: resuming")
+            self.get_logger().info("leader state fresh: following")
             self.stale = False
         tau, ref = self.core.step(state, self.latest_leader)
         self.answer(k, tau, ref)

@@ -1,0 +1,159 @@
+"""Faults in multi-process runs, through scripts/run_scenario.sh as a user runs it."""
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from rosutil import private_domain
+from usv_formation.bag.reader import read_bag
+
+REPO = Path(__file__).resolve().parents[1]
+FOLLOWER = REPO / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "follower"
+
+
+def _pids(pattern: str) -> list[int]:
+    r = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
+    return [int(p) for p in r.stdout.split()]
+
+
+def _start_run(scen, out, domain, *args):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    return subprocess.Popen([str(REPO / "scripts" / "run_scenario.sh"), str(scen), "--out", str(out), *args],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def _wait_for(pattern, timeout=30.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if _pids(pattern):
+            return
+        time.sleep(0.1)
+    raise TimeoutError(pattern)
+
+
+def _wait_log(path: Path, text: str, timeout=60.0, after: int = 0):
+    """Wait until `text` appears in the log past byte offset `after`."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.exists() and text in path.read_text()[after:]:
+            return
+        time.sleep(0.1)
+    raise TimeoutError(f"'{text}' not in {path}")
+
+
+@pytest.fixture
+def scenario(tmp_path, line_path):
+    def make(duration, **extra):
+        p = tmp_path / f"fault_{duration:g}.yaml"
+        p.write_text(f"base: {line_path}\nduration: {duration}\n" + "".join(f"{k}: {v}\n" for k, v in extra.items()))
+        return p
+    return make
+
+
+def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
+    scen = scenario(15.0)
+    out = tmp_path / "out"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain, "--step-timeout", "0.3")
+        try:
+            _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
+            pattern = f"__ns:=/follower_2 -p scenario:={scen}"
+            victim = _pids(pattern)
+            assert len(victim) == 1
+            os.kill(victim[0], signal.SIGKILL)
+            _wait_log(out / "logs" / "simulator.log", "marked degraded")
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            restarted = subprocess.Popen([str(FOLLOWER), "--executor", "events", "--ros-args", "-r", "__ns:=/follower_2",
+                                          "-p", f"scenario:={scen}", "-p", "use_sim_time:=true"], env=env,
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            stdout, stderr = run.communicate(timeout=240)
+        finally:
+            os.killpg(run.pid, signal.SIGINT) if run.poll() is None else None
+            restarted.terminate() if "restarted" in dir() else None
+        restarted.wait(timeout=10)
+    assert run.returncode == 1, stderr[-2000:]                # a node failed ...
+    assert "follower_2" in stderr and "stopped before the end" in stderr
+    m = json.loads((out / "metrics.json").read_text())        # ... and the run still finished and reported
+    missed = m["missed_steps"]
+    assert missed["leader"] == 0 and missed["follower_1"] == 0
+    assert 0 < missed["follower_2"] < 1500
+    assert m["degraded"] == ["follower_2"]
+    assert "rejoined: follower_2" in (out / "logs" / "simulator.log").read_text()
+    assert read_bag(out / "straight_triangle.mcap").complete
+
+
+def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
+    scen = scenario(200.0)
+    out = tmp_path / "out"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain)
+        _wait_log(out / "logs" / "simulator.log", "real-time factor")
+        os.killpg(run.pid, signal.SIGINT)             # what Ctrl-C in a terminal does
+        t0 = time.monotonic()
+        _, stderr = run.communicate(timeout=30)
+        elapsed = time.monotonic() - t0
+    assert run.returncode == 130, stderr[-2000:]
+    assert elapsed < 10
+    assert not _pids(f"scenario:={scen}")
+    bag = read_bag(out / "straight_triangle.mcap")
+    assert bag.complete, bag.problems
+    assert bag.count("/leader/odom") > 0
+
+
+def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):
+    scen = scenario(12.0)
+    out = tmp_path / "out"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain, "--realtime", "2", "--no-record")
+        try:
+            _wait_log(out / "logs" / "simulator.log", "real-time factor", timeout=60)
+            leader = _pids(f"__ns:=/leader -p scenario:={scen}")
+            assert len(leader) == 1
+            log = out / "logs" / "follower_1.log"
+            _wait_log(log, "leader state fresh: following", timeout=30)
+            mark = len(log.read_text())
+            os.kill(leader[0], signal.SIGSTOP)
+            t_stop = time.monotonic()
+            _wait_log(log, "leader state stale", timeout=10, after=mark)
+            noticed = time.monotonic() - t_stop
+            os.kill(leader[0], signal.SIGCONT)
+            _wait_log(log, "leader state fresh: following", timeout=10, after=mark)
+            _, stderr = run.communicate(timeout=120)
+        finally:
+            if run.poll() is None:
+                os.killpg(run.pid, signal.SIGINT)
+    assert run.returncode == 0, stderr[-2000:]
+    assert noticed < 3.0                                  # leader_timeout_s = 1 s, plus log latency
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["missed_steps"]["leader"] > 0               # its commands aged out while it was stopped
+
+
+def test_realtime_lost_commands_give_zero_thrust_and_bounded_drift(tmp_path, scenario):
+    scen = scenario(10.0)
+    out = tmp_path / "out"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain, "--realtime", "2")
+        try:
+            _wait_log(out / "logs" / "simulator.log", "real-time factor", timeout=60)
+            victim = _pids(f"__ns:=/follower_1 -p scenario:={scen}")
+            os.kill(victim[0], signal.SIGKILL)
+            _, stderr = run.communicate(timeout=120)
+        finally:
+            if run.poll() is None:
+                os.killpg(run.pid, signal.SIGINT)
+    assert run.returncode == 1                            # follower_1 stopped before the end
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["missed_steps"]["follower_1"] > 0
+    bag = read_bag(out / "straight_triangle.mcap")
+    applied = bag.decoded("/follower_1/applied_wrench")
+    tail = applied[-50:]                                  # the last half second: nothing is steering it
+    assert all(msg.wrench.force.x == 0.0 and msg.wrench.torque.z == 0.0 for _, msg in tail)
+    truth = [m.pose.pose.position for _, m in bag.decoded("/follower_1/ground_truth")]
+    # unpowered under 1 N mean surge disturbance it drifts slowly: stays within 10 m of its last pose
+    k = len(truth) - len(tail) - 200
+    assert ((truth[-1].x - truth[k].x) ** 2 + (truth[-1].y - truth[k].y) ** 2) ** 0.5 < 10.0
