@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# A long recorded lock-step run: memory of every process, sim-time monotonic, bag complete.
+#   scripts/soak.sh [--sim-seconds S] [--out DIR]      (default 7200 s of simulated time)
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$ROOT"
+exec python -m usv_formation.soak --repo "$ROOT" "$@"
