@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from usv_sim.core.scenario import Scenario, VesselSpec
 
-from .dssmc import ControllerConfig, DSSMCController, Gains
+from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .geometry import LeaderState, Reference, follower_reference, leader_state
 from .paths import Circle, Lemniscate, Line, Waypoints
 
@@ -34,18 +34,19 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None) -> Controlle
                             sway_estimate_in_vdot=c["sway_estimate_in_vdot"])
 
 
-def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None) -> DSSMCController:
+def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None,
+                    xp=SCALAR_MATH) -> DSSMCController:
     """The vessel's DSSMC with the scenario's gains and limits and the *nominal* model."""
     return DSSMCController(Gains(**vessel.gains), vessel.limits, scenario.model,
-                           controller_config(scenario, lvtd), scenario.control_period)
+                           controller_config(scenario, lvtd), scenario.control_period, xp)
 
 
 class LeaderControl:
     """The leader: DSSMC on its reference path (eq. 45/46), and its state for the followers."""
 
-    def __init__(self, scenario: Scenario, lvtd: bool | None = None):
+    def __init__(self, scenario: Scenario, lvtd: bool | None = None, xp=SCALAR_MATH):
         self.path = make_path(scenario.reference)
-        self.controller = make_controller(scenario, scenario.leader, lvtd)
+        self.controller = make_controller(scenario, scenario.leader, lvtd, xp)
 
     def step(self, t: float, state) -> tuple[tuple[float, float], Reference, LeaderState]:
         """state = (x, y, psi, u, v, r) measured at t [s]; returns (tau, reference, leader state)."""
@@ -59,9 +60,9 @@ class LeaderControl:
 class FollowerControl:
     """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader."""
 
-    def __init__(self, scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None):
+    def __init__(self, scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None, xp=SCALAR_MATH):
         self.offset = vessel.offset
-        self.controller = make_controller(scenario, vessel, lvtd)
+        self.controller = make_controller(scenario, vessel, lvtd, xp)
 
     def step(self, state, leader: LeaderState) -> tuple[tuple[float, float], Reference]:
         ref = follower_reference(leader, *self.offset)

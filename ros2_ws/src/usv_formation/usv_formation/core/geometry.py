@@ -15,6 +15,15 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
+
+def _cos_sin(psi):
+    """cos and sin for a float (math) or for a batch of runs (numpy)."""
+    if isinstance(psi, np.ndarray):
+        return np.cos(psi), np.sin(psi)
+    return math.cos(psi), math.sin(psi)
+
 
 class Reference(NamedTuple):
     """A desired point and its first two time derivatives [m, m/s, m/s^2; world frame]."""
@@ -51,7 +60,7 @@ def leader_state(x, y, psi, u, v, r, u_dot, v_dot, r_dot) -> LeaderState:
 
     eq. (1): p' = R(psi) [u, v];  differentiated: p'' = R(psi) [u' - r v, v' + r u].
     """
-    c, s = math.cos(psi), math.sin(psi)
+    c, s = _cos_sin(psi)
     ax, ay = u_dot - r * v, v_dot + r * u
     return LeaderState(x, y, psi, u * c - v * s, u * s + v * c, r,
                        ax * c - ay * s, ax * s + ay * c, r_dot)
@@ -65,7 +74,7 @@ def follower_reference(leader: LeaderState, L_x: float, L_y: float) -> Reference
         x_fd' = x_l' - r_l b,            y_fd' = y_l' + r_l a
         x_fd'' = x_l'' - r_l' b - r_l^2 a, y_fd'' = y_l'' + r_l' a - r_l^2 b
     """
-    c, s = math.cos(leader.psi), math.sin(leader.psi)
+    c, s = _cos_sin(leader.psi)
     a = L_x * c - L_y * s
     b = L_x * s + L_y * c
     r, r_dot = leader.r, leader.r_dot
@@ -78,5 +87,5 @@ def follower_reference(leader: LeaderState, L_x: float, L_y: float) -> Reference
 def formation_offsets_in_leader_frame(x_f, y_f, leader: LeaderState) -> tuple[float, float]:
     """Actual (L_x, L_y) of a point relative to the leader, eq. (4)/(5)."""
     dx, dy = x_f - leader.x, y_f - leader.y
-    c, s = math.cos(leader.psi), math.sin(leader.psi)
+    c, s = _cos_sin(leader.psi)
     return dx * c + dy * s, -dx * s + dy * c

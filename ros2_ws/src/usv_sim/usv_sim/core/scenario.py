@@ -71,6 +71,7 @@ class Scenario:
     plant_error: dict[str, float]   # {"mass": f, "damping": f}: relative, uniform in [-f, f]
     random_phases: bool
     noise: MeasurementNoise
+    initial_spread: dict[str, float]  # {"position": m, "heading": rad}: uniform +- added to each initial pose
     controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup, sway_estimate_in_vdot
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
@@ -372,6 +373,11 @@ def parse_scenario(data: Any, source: str) -> Scenario:
                    "damping": rpe.number("damping", 0.0, lo=0.0, hi=0.9)}
     rpe.done()
 
+    rsp = top.child("initial_spread", {})
+    initial_spread = {"position": rsp.number("position", 0.0, lo=0.0, hi=1e3),
+                      "heading": rsp.number("heading", 0.0, lo=0.0, hi=math.pi)}
+    rsp.done()
+
     rn = top.child("noise", {})
     noise = MeasurementNoise(**{k: rn.number(k, 0.0, lo=0.0, hi=100.0)
                                 for k in ("position", "heading", "surge", "sway", "yaw_rate")})
@@ -448,7 +454,7 @@ def parse_scenario(data: Any, source: str) -> Scenario:
     top.done()
     return Scenario(name=name, source=source, duration=duration, control_period=dt, plant_substeps=substeps,
                     seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
-                    random_phases=random_phases, noise=noise, controller=controller,
+                    random_phases=random_phases, noise=noise, initial_spread=initial_spread, controller=controller,
                     vessels=tuple(vessels), band_m=band)
 
 

@@ -1,0 +1,151 @@
+"""`montecarlo SCENARIO.yaml --runs N [--seed S] [--no-lvtd] [--plant-error F] [--spread M]
+[--no-random-phases] [--workers W] [--out DIR]`: robustness over many runs.
+
+Run i uses seed S + i; what each seed draws: plant masses and damping scaled by
+1 + U(-F, F) (default F = 0.2), every initial position moved by U(-M, M) m
+(default 1 m) and heading by U(-0.1, 0.1) rad, random disturbance phases, and the
+scenario's sensor noise.  Runs are vectorised (core/batch.py) and split over
+`workers` processes (default: the number of cores).
+Writes DIR/summary.json, DIR/runs.csv (one line per run), histograms of settling
+time and steady error (PNG), and DIR/worst/seed_<s>.yaml for the 5 worst runs:
+`scripts/simulate.sh DIR/worst/seed_<s>.yaml` replays one alone.  A run converges
+when every vessel's steady RMS error is below the settling band and finite.
+Replays agree with the batch to rounding for converging runs; a diverging run is
+chaotic, so numpy's and libm's last-bit differences grow and its replay diverges
+too, with other numbers.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from usv_sim.core.scenario import ScenarioError, load_scenario, read_scenario_data
+
+from .core.batch import run_batch
+
+
+def _overrides(args) -> dict:
+    return {"plant_error": {"mass": args.plant_error, "damping": args.plant_error},
+            "initial_spread": {"position": args.spread, "heading": 0.1 if args.spread > 0 else 0.0},
+            "disturbance": {"random_phases": args.random_phases}}
+
+
+def _worker(job):
+    path, overrides, seeds, lvtd = job
+    from usv_sim.core.scenario import parse_scenario
+    data = read_scenario_data(path)
+    for k, v in overrides.items():
+        data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
+    return run_batch(parse_scenario(data, str(path)), seeds, lvtd)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="montecarlo", description=__doc__.split("\n")[0])
+    ap.add_argument("scenario")
+    ap.add_argument("--runs", type=int, required=True)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-lvtd", dest="lvtd", action="store_false", default=None)
+    ap.add_argument("--plant-error", type=float, default=0.2, help="relative, uniform +- on masses and damping")
+    ap.add_argument("--spread", type=float, default=1.0, help="initial position spread [m]")
+    ap.add_argument("--no-random-phases", dest="random_phases", action="store_false", default=True)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    if not 1 <= args.runs <= 1_000_000:
+        print(f"error: --runs must be in 1..1000000, got {args.runs}", file=sys.stderr)
+        return 2
+    if not 0.0 <= args.plant_error <= 0.9 or not 0.0 <= args.spread <= 1e3:
+        print("error: --plant-error must be in [0, 0.9] and --spread in [0, 1000]", file=sys.stderr)
+        return 2
+    path = Path(args.scenario)
+    overrides = _overrides(args)
+    try:
+        data = read_scenario_data(path)
+        base = load_scenario(path)
+        for k, v in overrides.items():
+            data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
+        from usv_sim.core.scenario import parse_scenario
+        scenario = parse_scenario(data, str(path))
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
+    out = Path(args.out or f"runs/montecarlo_{base.name}{'' if lvtd else '_nolvtd'}")
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = [args.seed + i for i in range(args.runs)]
+    workers = max(1, min(args.workers, args.runs))
+    chunks = [seeds[i::workers] for i in range(workers)]
+    t0 = time.perf_counter()
+    if workers == 1:
+        results = _worker((path, overrides, seeds, lvtd))
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            parts = list(pool.map(_worker, [(path, overrides, c, lvtd) for c in chunks]))
+        results = sorted((m for p in parts for m in p), key=lambda m: m["seed"])
+    wall = time.perf_counter() - t0
+    band = scenario.band_m
+    rms = np.array([m["formation"]["steady_rms_error_m"] for m in results], float)
+    settle = np.array([m["formation"]["settling_time_s"] for m in results], float)
+    converged = np.isfinite(rms) & (rms < band)
+    order = np.argsort(np.where(np.isfinite(rms), rms, np.inf))[::-1]
+    worst = [results[i]["seed"] for i in order[:5]]
+    (out / "worst").mkdir(exist_ok=True)
+    for s in worst:
+        w = dict(data, seed=int(s), name=f"{base.name}_seed{s}", lvtd=lvtd)
+        (out / "worst" / f"seed_{s}.yaml").write_text(
+            f"# Monte Carlo run with seed {s} (replay: scripts/simulate.sh this file)\n" + yaml.safe_dump(w, sort_keys=False))
+    with open(out / "runs.csv", "w") as f:
+        f.write("seed,converged,formation_settling_time_s,formation_steady_rms_error_m\n")
+        for m, c in zip(results, converged):
+            f.write(f"{m['seed']},{int(c)},{m['formation']['settling_time_s']:.4f},"
+                    f"{m['formation']['steady_rms_error_m']:.6f}\n")
+    pct = lambda a, q: float(np.percentile(a, q)) if len(a) else None  # noqa: E731
+    summary = {"scenario": base.name, "lvtd": lvtd, "runs": args.runs, "seed": args.seed,
+               "plant_error": args.plant_error, "initial_spread_m": args.spread,
+               "random_phases": args.random_phases, "noise": dataclasses.asdict(scenario.noise),
+               "converged_share": float(converged.mean()), "band_m": band,
+               "settling_time_s": {"median": pct(settle[converged], 50), "p90": pct(settle[converged], 90),
+                                   "max": float(settle[converged].max()) if converged.any() else None},
+               "steady_rms_error_m": {"median": pct(rms, 50), "p90": pct(rms, 90), "max": float(np.nanmax(rms))},
+               "worst_seeds": worst, "wall_time_s": wall, "workers": workers}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _histograms(out, settle[converged], rms, base.name, lvtd, band)
+    print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {workers} process(es): "
+          f"{converged.mean() * 100:.1f} % converged; settling median {summary['settling_time_s']['median']} s, "
+          f"steady RMS median {summary['steady_rms_error_m']['median']:.4f} m, p90 "
+          f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
+    return 0
+
+
+def _histograms(out: Path, settle, rms, name, lvtd, band) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    axes[0].hist(settle, bins=40)
+    axes[0].set_xlabel("formation settling time [s]")
+    axes[0].set_ylabel("runs [-]")
+    finite = rms[np.isfinite(rms)]
+    axes[1].hist(finite, bins=40)
+    axes[1].axvline(band, color="r", ls="--", label=f"band {band:g} m")
+    axes[1].set_xlabel("formation steady RMS error [m]")
+    axes[1].set_ylabel("runs [-]")
+    axes[1].legend()
+    fig.suptitle(f"Monte Carlo: {name}, LVTD {'on' if lvtd else 'off'} ({len(rms)} runs; settling: converged runs)")
+    fig.tight_layout()
+    fig.savefig(out / "histograms.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

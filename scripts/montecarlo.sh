@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Robustness over many headless runs, vectorised and spread over the cores:
+#   scripts/montecarlo.sh SCENARIO.yaml --runs N [--seed S] [--no-lvtd] [--plant-error F]
+#                         [--spread M] [--no-random-phases] [--workers W] [--out DIR]
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+exec python -m usv_formation.montecarlo "$@"

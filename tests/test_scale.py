@@ -1,0 +1,70 @@
+"""Many followers and many runs: the generator, the vectorised batch runner, Monte Carlo."""
+import dataclasses
+import json
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+from usv_formation.core.batch import run_batch
+from usv_formation.core.runner import run_headless
+from usv_formation.generate import generate, slot
+from usv_sim.core.scenario import load_scenario, parse_scenario
+
+
+@pytest.mark.parametrize("shape", ["v", "line", "column"])
+def test_generated_formations_load_and_keep_vessels_apart(tmp_path, line_path, shape):
+    data = generate(line_path, 20, shape, 3.0)
+    s = parse_scenario(data, "generated")
+    assert len(s.followers) == 20 and len({v.name for v in s.vessels}) == 21
+    slots = [(0.0, 0.0)] + [v.offset for v in s.followers]
+    d = min(math.dist(a, b) for i, a in enumerate(slots) for b in slots[i + 1:])
+    assert d >= 3.0 - 1e-9
+    assert slot("v", 1, 3.0) == (-3.0, 3.0) and slot("v", 2, 3.0) == (-3.0, -3.0)
+
+
+def test_line_abreast_of_five_converges(tmp_path, line_path):
+    """Measured: 5 followers abreast, 3 m apart, on case 2's line settle in 18.2 s, steady RMS 0.8 cm."""
+    s = parse_scenario(generate(line_path, 5, "line", 3.0), "generated")
+    m = run_headless(s).metrics
+    assert m["formation"]["settling_time_s"] < 20.0
+    assert m["formation"]["steady_rms_error_m"] < 0.01
+
+
+def test_batch_equals_single_runs(line_path):
+    s = dataclasses.replace(load_scenario(line_path), duration=8.0, plant_error={"mass": 0.2, "damping": 0.2},
+                            random_phases=True, initial_spread={"position": 1.0, "heading": 0.1})
+    s = dataclasses.replace(s, noise=dataclasses.replace(s.noise, position=0.01, sway=0.005))
+    batch = run_batch(s, [3, 4, 5])
+    for seed, m in zip([3, 4, 5], batch):
+        single = run_headless(dataclasses.replace(s, seed=seed)).metrics
+        assert m["seed"] == seed
+        for name, v in single["vessels"].items():
+            for key in ("settling_time_s", "steady_rms_error_m", "max_abs_tau_r", "tau_r_total_variation"):
+                assert m["vessels"][name][key] == pytest.approx(v[key], rel=1e-9, abs=1e-9), (seed, name, key)
+
+
+def test_seeds_draw_different_plants(line_path):
+    s = dataclasses.replace(load_scenario(line_path), duration=3.0, plant_error={"mass": 0.2, "damping": 0.2})
+    a, b = run_batch(s, [1, 2])
+    assert a["vessels"]["leader"]["tau_r_total_variation"] != b["vessels"]["leader"]["tau_r_total_variation"]
+
+
+def test_montecarlo_cli(repo, tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 25.0\n")
+    r = subprocess.run([str(repo / "scripts" / "montecarlo.sh"), str(p), "--runs", "6", "--seed", "100",
+                        "--workers", "2", "--out", str(tmp_path / "mc")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads((tmp_path / "mc" / "summary.json").read_text())
+    assert summary["runs"] == 6 and 0.0 <= summary["converged_share"] <= 1.0
+    assert len(summary["worst_seeds"]) == 5 and all(100 <= s < 106 for s in summary["worst_seeds"])
+    rows = (tmp_path / "mc" / "runs.csv").read_text().splitlines()
+    assert len(rows) == 7
+    assert (tmp_path / "mc" / "histograms.png").stat().st_size > 5000
+    w = summary["worst_seeds"][0]
+    replay = load_scenario(tmp_path / "mc" / "worst" / f"seed_{w}.yaml")
+    assert replay.seed == w and replay.plant_error == {"mass": 0.2, "damping": 0.2} and replay.random_phases
+    r = subprocess.run([str(repo / "scripts" / "montecarlo.sh"), str(p), "--runs", "0"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--runs must be" in r.stderr
