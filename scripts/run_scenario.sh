@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
-#                           [--executor events|single] [--step-timeout S] [--in-process] [--no-record]
+#                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
+#                           [--in-process] [--no-record]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress;
 # stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -12,7 +13,7 @@ set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 inprocess=false record=true
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -22,6 +23,7 @@ while [ $# -gt 0 ]; do
                 if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]*\.?[0-9]+$ ]]; then rate="$1"; shift; fi ;;
     --executor) [ $# -ge 2 ] || usage; executor="$2"; shift 2 ;;
     --step-timeout) [ $# -ge 2 ] || usage; step_timeout="$2"; shift 2 ;;
+    --startup-timeout) [ $# -ge 2 ] || usage; startup_timeout="$2"; shift 2 ;;
     --in-process) inprocess=true; shift ;;
     --no-record) record=false; shift ;;
     -h|--help) usage ;;
@@ -114,7 +116,7 @@ done < <(echo "$info" | tail -n +2)
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
 "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
-  -p step_timeout_s:="$step_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
+  -p step_timeout_s:="$step_timeout" -p startup_timeout_s:="$startup_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
 sim_pid=$!
 pids+=($sim_pid); names+=(simulator)
 

@@ -241,3 +241,42 @@ def test_sigkill_loses_at_most_the_last_chunk(tmp_path, line_path):
     assert sent - 10 <= got <= sent
     xs = [float(i) for i in range(got)]
     assert [m.pose.pose.position.x for _, m in b.decoded("/leader/odom")] == xs
+
+
+def test_replay_republishes_every_message_with_clock(recorded):
+    """replay_node plays the bag onto its topics (fast): a subscriber gets every message and /clock."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rosgraph_msgs.msg import Clock
+    from usv_formation.nodes.replay_node import ReplayNode
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.task import Future
+    from usv_sim.nodes.common import make_executor, spin_until_done
+
+    _, bag_path, _ = recorded
+    got, clock = [], []
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            listener = rclpy.create_node("listener", context=ctx)
+            # a deep queue: the listener shares the player's thread, so it takes bursts
+            deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            listener.create_subscription(Odometry, "/follower_1/odom", lambda m: got.append(m.header.stamp.nanosec), deep)
+            listener.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), 100)
+            player = ReplayNode(context=ctx, parameter_overrides=[Parameter("bag", value=str(bag_path)),
+                                                                  Parameter("rate", value=20.0)])
+            ex = make_executor("events", ctx)
+            ex.add_node(listener)
+            ex.add_node(player)
+            spin_until_done(ex, player.done_future, context=ctx)
+            t_end = time.monotonic() + 2.0          # take what is still queued for the listener
+            pending = Future()
+            while time.monotonic() < t_end and len(got) < 150:
+                ex.spin_until_future_complete(pending, timeout_sec=0.1)
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    assert len(got) == 150
+    assert clock and clock[-1].sec * 10**9 + clock[-1].nanosec == 1_490_000_000   # the last step's time
+    assert all(a.sec * 10**9 + a.nanosec <= b.sec * 10**9 + b.nanosec for a, b in zip(clock, clock[1:]))

@@ -4,6 +4,10 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   headless_rtf                 the pure core, both paper cases (3 USVs, 100 Hz)
   lockstep_inprocess_rtf       the ROS graph, all nodes in one process (EventsExecutor)
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
+  recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2)
+  followers_N_rtf              N followers abreast on case 2's line, multi-process, with the mean
+                               resident memory per process (followers_N_rss_mb)
+  montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
 """
@@ -24,6 +28,7 @@ from .core.runner import run_headless
 from .inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
+FOLLOWERS = (2, 5, 10, 20, 50)
 
 
 def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
@@ -48,13 +53,48 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
-def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events") -> float:
-    out = tmp / f"mp_{scenario_path.stem}_{executor}"
-    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out),
-                        "--executor", executor], capture_output=True, text=True, timeout=3600)
-    if r.returncode != 0:
-        raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({r.returncode}):\n{r.stderr[-2000:]}")
+def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
+                     rss: dict | None = None, tag="") -> float:
+    """Real-time factor of one run_scenario.sh run; with `rss`, fills it with mean RSS [MB] per node."""
+    from .soak import node_pids, rss_kb
+    out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
+    cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    samples: dict[str, list[int]] = {}
+    while proc.poll() is None:
+        time.sleep(0.5)
+        if rss is not None and (out / "logs" / "simulator.log").exists() and \
+                "real-time factor" in (out / "logs" / "simulator.log").read_text():
+            for name, pid in node_pids(scenario_path).items():
+                kb = rss_kb(pid)
+                if kb:
+                    samples.setdefault(name, []).append(kb)
+    _, err = proc.communicate()
+    if proc.returncode != 0:
+        raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode}):\n{err[-2000:]}")
+    if rss is not None:
+        rss.update({k: sum(v) / len(v) / 1024 for k, v in samples.items()})
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
+
+
+def followers_scenario(repo: Path, n: int, duration: float, tmp: Path) -> Path:
+    import yaml
+    from .generate import generate
+    data = generate(repo / "scenarios" / "straight_triangle.yaml", n, "line", 3.0)
+    data["duration"] = duration
+    p = tmp / f"followers_{n}.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def montecarlo_seconds(repo: Path, runs: int, duration: float, tmp: Path) -> float:
+    p = _short(repo, "straight_triangle", duration, tmp)
+    r = subprocess.run([str(repo / "scripts" / "montecarlo.sh"), str(p), "--runs", str(runs),
+                        "--out", str(tmp / "mc")], capture_output=True, text=True, timeout=7200)
+    if r.returncode != 0:
+        raise RuntimeError(f"montecarlo failed:\n{r.stderr[-2000:]}")
+    return json.loads((tmp / "mc" / "summary.json").read_text())["wall_time_s"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,6 +118,25 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"lockstep_inprocess_{ex}_rtf_{case}"] = inprocess_rtf(short, tmp, domain, ex)
                 print(f"  {case}: multi-process ({ex}) ...", file=sys.stderr, flush=True)
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
+        print("  recorder overhead ...", file=sys.stderr, flush=True)
+        short = _short(repo, "straight_triangle", duration, tmp)
+        rec = multiprocess_rtf(repo, short, tmp, record=True, tag="_rec")
+        norec = multiprocess_rtf(repo, short, tmp, record=False, tag="_norec")
+        res["lockstep_multiprocess_recorded_rtf"], res["lockstep_multiprocess_unrecorded_rtf"] = rec, norec
+        res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
+        for n in FOLLOWERS:
+            dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
+            print(f"  {n} followers ({dur:g} s) ...", file=sys.stderr, flush=True)
+            rss: dict = {}
+            res[f"followers_{n}_rtf"] = multiprocess_rtf(repo, followers_scenario(repo, n, dur, tmp), tmp,
+                                                         record=False, rss=rss, tag=f"_f{n}")
+            res[f"followers_{n}_rss_mb"] = {"simulator": rss.get("simulator"), "leader": rss.get("leader"),
+                                            "follower_mean": (sum(v for k, v in rss.items() if k.startswith("follower"))
+                                                              / max(1, sum(1 for k in rss if k.startswith("follower"))))}
+        mc_dur = duration if args.quick else 200.0
+        print(f"  Monte Carlo, 1000 runs of {mc_dur:g} s ...", file=sys.stderr, flush=True)
+        res["montecarlo_1000_runs_s"] = montecarlo_seconds(repo, 1000, mc_dur, tmp)
+        res["montecarlo_run_duration_s"] = mc_dur
     res["headless_rtf"] = min(res[f"headless_rtf_{c}"] for c in CASES)
     res["lockstep_inprocess_rtf"] = min(res[f"lockstep_inprocess_events_rtf_{c}"] for c in CASES)
     res["lockstep_multiprocess_rtf"] = min(res[f"lockstep_multiprocess_events_rtf_{c}"] for c in CASES)
@@ -94,6 +153,17 @@ def main(argv: list[str] | None = None) -> int:
                                        for i, c in enumerate(CASES)))
     print(f"\nheadline: headless_rtf {res['headless_rtf']:.1f}, lockstep_inprocess_rtf "
           f"{res['lockstep_inprocess_rtf']:.1f}, lockstep_multiprocess_rtf {res['lockstep_multiprocess_rtf']:.1f}")
+    print(f"\nrecording: {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
+          f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
+          f"{res['recorder_overhead_pct']:.0f} %")
+    print(f"\n{'followers':>10}{'real-time factor':>18}{'RSS simulator [MB]':>20}{'RSS leader':>12}{'RSS per follower':>18}")
+    for n in FOLLOWERS:
+        r = res[f"followers_{n}_rss_mb"]
+        fmt = lambda x: "n/a" if x is None else f"{x:.0f}"  # noqa: E731
+        print(f"{n:>10}{res[f'followers_{n}_rtf']:>17.2f}x{fmt(r['simulator']):>20}{fmt(r['leader']):>12}"
+              f"{fmt(r['follower_mean']):>18}")
+    print(f"\nmontecarlo_1000_runs_s {res['montecarlo_1000_runs_s']:.1f} "
+          f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0

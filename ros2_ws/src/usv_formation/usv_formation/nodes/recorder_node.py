@@ -32,7 +32,7 @@ from rclpy.task import Future
 from std_msgs.msg import Bool, UInt64
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
-from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, make_executor, spin_until_done
+from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, make_executor, pop_executor_arg, spin_until_done
 
 from ..bag.definitions import msg_text, normalize
 from ..bag.writer import BagWriter
@@ -193,12 +193,7 @@ class RecorderNode(Node):
 
 def main(argv=None) -> int:
     """Own signal handling: SIGINT/SIGTERM finalize the bag instead of dropping the context."""
-    argv = list(sys.argv if argv is None else argv)
-    kind = "events"
-    if "--executor" in argv:
-        i = argv.index("--executor")
-        kind = argv[i + 1] if i + 1 < len(argv) else ""
-        del argv[i:i + 2]
+    kind, argv = pop_executor_arg(sys.argv if argv is None else argv, default="events")
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:

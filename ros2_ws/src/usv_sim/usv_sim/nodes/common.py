@@ -84,6 +84,17 @@ def spin_until_done(executor, done: Future, context=None) -> None:
         executor.spin_until_future_complete(done, timeout_sec=0.25)
 
 
+def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, list[str]]:
+    """Remove `--executor KIND` from argv (it is ours, not a ROS argument)."""
+    argv = list(argv)
+    kind = default
+    if "--executor" in argv:
+        i = argv.index("--executor")
+        kind = argv[i + 1] if i + 1 < len(argv) else ""
+        del argv[i:i + 2]
+    return kind, argv
+
+
 def run_node(make_node, argv=None) -> int:
     """Jazzy entry point around a node factory; returns the exit code.
 
@@ -92,12 +103,7 @@ def run_node(make_node, argv=None) -> int:
     A node with a `done_future` (rclpy.task.Future) ends the spin when it completes,
     and its `exit_code` is returned; other nodes spin until shutdown (SIGINT/SIGTERM).
     """
-    argv = list(sys.argv if argv is None else argv)
-    executor_kind = "single"
-    if "--executor" in argv:
-        i = argv.index("--executor")
-        executor_kind = argv[i + 1] if i + 1 < len(argv) else ""
-        del argv[i:i + 2]
+    executor_kind, argv = pop_executor_arg(sys.argv if argv is None else argv)
     rclpy.init(args=argv)
     node, code = None, 0
     try:

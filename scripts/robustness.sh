@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# The Monte Carlo grid of docs/robustness.md (both cases, LVTD on/off, clean/noisy):
+#   scripts/robustness.sh [--runs N] [--out DIR]
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$ROOT"
+exec python -m usv_formation.robustness "$@"
