@@ -77,3 +77,14 @@ def test_missing_follower_times_out_with_zero_thrust(tmp_path, line_path):
     assert v["max_abs_tau_u"] == 0.0 and v["max_abs_tau_r"] == 0.0
     assert v["steady_rms_error_m"] is None       # it never said where it wanted to be
     assert m["vessels"]["follower_1"]["max_abs_tau_u"] > 0.0
+
+
+def test_everyone_degraded_at_once_rejoins(tmp_path, line_path):
+    """A stall of the whole graph (here: the smallest step timeout, 10 ms) degrades every vessel;
+    the simulator then waits for them instead of racing ahead, and they all rejoin."""
+    p = tmp_path / "tiny.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    m = run_in_process(p, tmp_path, sim_extra=dict(step_timeout_s=0.01, retry_s=0.5))
+    for name, missed in m["missed_steps"].items():
+        assert missed < 20, (name, missed)          # of 200 steps
+    assert m["vessels"]["follower_1"]["max_abs_tau_u"] > 0.0

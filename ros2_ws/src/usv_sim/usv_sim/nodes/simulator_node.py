@@ -8,7 +8,8 @@ wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+
     simulator publishes step k again for the vessels that have not answered.
   * A vessel that has not answered after `step_timeout_s` gets zero thrust for the
     step, is counted as missed and marked degraded; a degraded vessel is no longer
-    waited for, and rejoins as soon as it answers a step in time.
+    waited for, and rejoins as soon as it answers a step in time.  If every vessel
+    is degraded (a stall of the whole machine), each step waits up to 0.1 s for them.
 Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; each
 vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
 
@@ -47,6 +48,9 @@ from . import messages as msg
 from .common import STEP_QOS, DeclaredParameters, NodeSetupError, run_node
 
 WATCHDOG_PERIOD_S = 0.02
+# When every vessel is degraded nothing drives the pace: wait this long per step for any
+# of them (an answer rejoins it) instead of racing ahead of controllers that are merely slow.
+ALL_DEGRADED_WAIT_S = 0.1
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -189,7 +193,10 @@ class SimulatorNode(Node):
 
     def _maybe_advance(self) -> None:
         answered = self._answered()
-        if not np.all(answered | self.degraded):
+        if self.degraded.all():
+            if not answered.all():
+                return          # the watchdog gives up after ALL_DEGRADED_WAIT_S
+        elif not np.all(answered | self.degraded):
             return
         rejoined = self.degraded & answered
         if rejoined.any():
@@ -264,9 +271,11 @@ class SimulatorNode(Node):
         if self.realtime:
             return
         waiting = ~(self._answered() | self.degraded)
-        if not waiting.any():
-            # every vessel degraded and none answered: nothing will arrive to advance the step
-            self._advance(~self._answered())
+        if self.degraded.all():
+            if now - self._step_wall >= min(self.step_timeout, ALL_DEGRADED_WAIT_S):
+                self._advance(~self._answered())
+            elif now - self._last_publish_wall >= self.retry_s:
+                self._publish_step(np.nonzero(~self._answered())[0])
         elif now - self._step_wall >= self.step_timeout:
             names = ", ".join(np.array(self.names)[waiting])
             self.get_logger().warning(f"step {self.k}: no answer from {names} within {self.step_timeout:g} s: "
