@@ -58,12 +58,16 @@ def main(argv=None) -> int:
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[tuple[float, int]]] = {}
     t0 = time.monotonic()
-    while run.poll() is None:
-        time.sleep(10)
-        for name, pid in node_pids(scen).items():
-            kb = rss_kb(pid)
-            if kb:
-                samples.setdefault(name, []).append((time.monotonic() - t0, kb))
+    with open(out / "rss.csv", "w") as csv:        # written as it goes: survives a failed run
+        csv.write("wall_s,process,rss_kb\n")
+        while run.poll() is None:
+            time.sleep(10)
+            for name, pid in node_pids(scen).items():
+                kb = rss_kb(pid)
+                if kb:
+                    samples.setdefault(name, []).append((time.monotonic() - t0, kb))
+                    csv.write(f"{time.monotonic() - t0:.1f},{name},{kb}\n")
+            csv.flush()
     log = run.stdout.read()
     if run.returncode != 0:
         print(log[-3000:])
