@@ -5,6 +5,7 @@ set -euo pipefail
 source "$(dirname "$0")/env.sh"
 cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-# the in-process graphs use this domain; the multi-process runs pick their own free one
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 201 + RANDOM % 30 ))}"
+# the in-process graphs use USV_BENCH_DOMAIN; the multi-process runs pick their own free one
+export USV_BENCH_DOMAIN="${ROS_DOMAIN_ID:-$(( 201 + RANDOM % 30 ))}"
+unset ROS_DOMAIN_ID
 exec python -m usv_formation.bench --repo "$ROOT" "$@"

@@ -34,8 +34,13 @@ done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
 
-[[ "$rate" =~ ^[0-9]*\.?[0-9]+$ ]] || { echo "error: rate must be a positive number, got '$rate'" >&2; exit 2; }
-[[ "$rate" == *.* ]] || rate="$rate.0"     # a ROS double parameter
+as_double() {  # as_double OPTION VALUE: a positive number, written as a ROS double ("2" -> "2.0")
+  [[ "$2" =~ ^[0-9]*\.?[0-9]+$ ]] || { echo "error: $1 must be a positive number, got '$2'" >&2; exit 2; }
+  if [[ "$2" == *.* ]]; then echo "$2"; else echo "$2.0"; fi
+}
+rate=$(as_double --realtime "$rate") || exit 2
+step_timeout=$(as_double --step-timeout "$step_timeout") || exit 2
+startup_timeout=$(as_double --startup-timeout "$startup_timeout") || exit 2
 source "$HERE/env.sh"
 scenario="$(realpath -m "$scenario")"
 info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
