@@ -81,7 +81,7 @@ class _Topic:
 @dataclass
 class BagWriter:
     path: Path
-    chunk_size: int = 256 * 1024
+    chunk_size: int = 768 * 1024
     topics: dict[str, _Topic] = field(default_factory=dict)
 
     def __post_init__(self):

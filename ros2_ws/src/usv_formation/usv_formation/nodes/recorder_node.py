@@ -83,7 +83,7 @@ class RecorderNode(Node):
         p = DeclaredParameters(self)
         path = p.declare("scenario", "", "scenario YAML file (required)")
         out = p.declare("path", "", "output .mcap file (required)")
-        chunk = p.declare("chunk_size", 256 * 1024, "MCAP chunk size [bytes]: a crash loses at most one chunk",
+        chunk = p.declare("chunk_size", 768 * 1024, "MCAP chunk size [bytes] (rosbag2's default): a crash loses at most one chunk",
                           1024, 1 << 30)
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
