@@ -148,8 +148,11 @@ def test_damaged_chunk_is_skipped_and_reported(recorded, tmp_path):
     _, bag_path, _ = recorded
     data = bytearray(bag_path.read_bytes())
     full = read_bag(bag_path)
-    # flip bytes in the middle of the file (inside a compressed chunk)
-    mid = len(data) // 3
+    # zero bytes in the middle of the third chunk's compressed records
+    with open(bag_path, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    c = chunks[2]
+    mid = c.chunk_start_offset + c.chunk_length // 2
     data[mid:mid + 16] = bytes(16)
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))

@@ -106,7 +106,7 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
 
 
 def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):
-    scen = scenario(12.0)
+    scen = scenario(40.0)
     out = tmp_path / "out"
     with private_domain() as domain:
         run = _start_run(scen, out, domain, "--realtime", "2", "--no-record")
@@ -134,7 +134,7 @@ def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, sce
 
 
 def test_realtime_lost_commands_give_zero_thrust_and_bounded_drift(tmp_path, scenario):
-    scen = scenario(10.0)
+    scen = scenario(30.0)
     out = tmp_path / "out"
     with private_domain() as domain:
         run = _start_run(scen, out, domain, "--realtime", "2")

@@ -108,6 +108,7 @@ class SimulatorNode(Node):
         self.last_cmd_wall = np.full(n, -math.inf)
         self.last_desired = np.full((n, 2), np.nan)
         self.degraded = np.zeros(n, bool)
+        self.last_heard = np.full(n, -math.inf)     # wall time of any message from the vessel
         self.extra_publishers: dict[str, int] = {}   # vessel -> most publishers seen on its cmd_wrench
         self._last_graph_check = 0.0
         self.missed = np.zeros(n, dtype=np.int64)
@@ -163,7 +164,17 @@ class SimulatorNode(Node):
                 self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
         self._last_publish_wall = time.monotonic()
 
+    def _skipped(self) -> np.ndarray:
+        """Degraded vessels not heard from within step_timeout_s: not waited for.
+
+        A degraded vessel that speaks again (a restarted follower answering late) is
+        waited for like any other, so it can catch up and rejoin instead of racing
+        one step behind the others for ever.
+        """
+        return self.degraded & (time.monotonic() - self.last_heard > self.step_timeout)
+
     def _on_cmd(self, i: int, m: WrenchStamped) -> None:
+        self.last_heard[i] = time.monotonic()
         tau = (m.wrench.force.x, m.wrench.torque.z)
         if not (math.isfinite(tau[0]) and math.isfinite(tau[1])):
             # the actuator gives zero thrust for it (FleetPlant.apply_limits); say so, once a second
@@ -179,6 +190,7 @@ class SimulatorNode(Node):
         self._maybe_advance()
 
     def _on_desired(self, i: int, m: PoseStamped) -> None:
+        self.last_heard[i] = time.monotonic()
         xy = (m.pose.position.x, m.pose.position.y)
         if self.realtime:
             self.last_desired[i] = xy
@@ -193,10 +205,11 @@ class SimulatorNode(Node):
 
     def _maybe_advance(self) -> None:
         answered = self._answered()
-        if self.degraded.all():
+        skipped = self._skipped()
+        if skipped.all():
             if not answered.all():
                 return          # the watchdog gives up after ALL_DEGRADED_WAIT_S
-        elif not np.all(answered | self.degraded):
+        elif not np.all(answered | skipped):
             return
         rejoined = self.degraded & answered
         if rejoined.any():
@@ -270,8 +283,9 @@ class SimulatorNode(Node):
                                    f"real-time factor {t / max(now - self._t0_wall, 1e-9):.1f}")
         if self.realtime:
             return
-        waiting = ~(self._answered() | self.degraded)
-        if self.degraded.all():
+        skipped = self._skipped()
+        waiting = ~(self._answered() | skipped)
+        if skipped.all():
             if now - self._step_wall >= min(self.step_timeout, ALL_DEGRADED_WAIT_S):
                 self._advance(~self._answered())
             elif now - self._last_publish_wall >= self.retry_s:
