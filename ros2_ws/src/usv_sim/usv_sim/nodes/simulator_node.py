@@ -8,8 +8,9 @@ wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+
     simulator publishes step k again for the vessels that have not answered.
   * A vessel that has not answered after `step_timeout_s` gets zero thrust for the
     step, is counted as missed and marked degraded; a degraded vessel is no longer
-    waited for, and rejoins as soon as it answers a step in time.  If every vessel
-    is degraded (a stall of the whole machine), each step waits up to 0.1 s for them.
+    waited for until it is heard from again (then it is, and rejoins when it answers
+    a step in time).  If every vessel is degraded (a stall of the whole machine),
+    each step waits up to 0.1 s for them.
 Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; each
 vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
 
