@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from usv_sim.core.scenario import ScenarioError, load_scenario, read_scenario_data
+from usv_sim.core.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
 
 from .core.batch import run_batch
 
@@ -40,13 +40,17 @@ def _overrides(args) -> dict:
             "disturbance": {"random_phases": args.random_phases}}
 
 
-def _worker(job):
-    path, overrides, seeds, lvtd = job
-    from usv_sim.core.scenario import parse_scenario
+def _with_overrides(path, overrides: dict) -> dict:
+    """The scenario file's data with the Monte Carlo settings merged over it."""
     data = read_scenario_data(path)
     for k, v in overrides.items():
         data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
-    return run_batch(parse_scenario(data, str(path)), seeds, lvtd)
+    return data
+
+
+def _worker(job):
+    path, overrides, seeds, lvtd = job
+    return run_batch(parse_scenario(_with_overrides(path, overrides), str(path)), seeds, lvtd)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,11 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     path = Path(args.scenario)
     overrides = _overrides(args)
     try:
-        data = read_scenario_data(path)
         base = load_scenario(path)
-        for k, v in overrides.items():
-            data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
-        from usv_sim.core.scenario import parse_scenario
+        data = _with_overrides(path, overrides)
         scenario = parse_scenario(data, str(path))
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -166,7 +166,6 @@ class DSSMCController:
         B_dot = ref.y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
         # eq. (28): p = -A' sin(psi) + B' cos(psi)
         p = -A_dot * s + B_dot * c
-        self._geo = (xe, ye, alpha_u, alpha_v)
         return alpha_u, alpha_v, p
 
     def step(self, state, ref: Reference):
@@ -183,7 +182,8 @@ class DSSMCController:
         # eq. (9): disturbance estimate from the observer state
         d_hat_u, d_hat_v, d_hat_r = self.observer.estimate(u, v, r)
         alpha_u, alpha_v, p = self._alpha_and_p(state, ref)
-        xe, ye = self._geo[0], self._geo[1]
+        # eq. (14): position error (for the logged terms)
+        xe, ye = x - ref.x, y - ref.y
 
         # --- surge ---------------------------------------------------------
         # eq. (21)-(22): X_u, X_u' replace alpha_u and its derivative

@@ -50,9 +50,8 @@ class LeaderState(NamedTuple):
     r_dot: float
 
 
-def offset_from_polar(L: float, theta: float) -> tuple[float, float]:
-    """(L, theta) -> (L_x, L_y) in the leader's body frame; convention in the module docstring."""
-    return -L * math.cos(theta), L * math.sin(theta)
+# (L, theta) -> (L_x, L_y), the convention above; defined once, where scenario files are read
+from usv_sim.core.scenario import offset_from_polar  # noqa: E402,F401
 
 
 def leader_state(x, y, psi, u, v, r, u_dot, v_dot, r_dot) -> LeaderState:

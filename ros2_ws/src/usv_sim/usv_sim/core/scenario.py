@@ -327,6 +327,14 @@ def _limits(rl: _Reader, defaults: dict[str, float]) -> ActuatorLimits:
     return ActuatorLimits(*values)
 
 
+def offset_from_polar(L: float, theta: float) -> tuple[float, float]:
+    """(L, theta) -> (L_x, L_y) in the leader's body frame: L_x = -L cos(theta), L_y = L sin(theta).
+
+    theta is measured from the leader's stern (convention: usv_formation.core.geometry).
+    """
+    return -L * math.cos(theta), L * math.sin(theta)
+
+
 def _offset(ro: _Reader) -> tuple[float, float]:
     polar, cart = ro.has("L") or ro.has("theta"), ro.has("L_x") or ro.has("L_y")
     if polar == cart:
@@ -334,8 +342,7 @@ def _offset(ro: _Reader) -> tuple[float, float]:
     if polar:
         L = ro.number("L", lo=0.0, lo_strict=True, hi=1e4)
         theta = ro.number("theta", lo=-2 * math.pi, hi=2 * math.pi)
-        # L_x = -L cos(theta), L_y = L sin(theta): usv_formation.core.geometry.offset_from_polar
-        off = (-L * math.cos(theta), L * math.sin(theta))
+        off = offset_from_polar(L, theta)
     else:
         off = (ro.number("L_x", lo=-1e4, hi=1e4), ro.number("L_y", lo=-1e4, hi=1e4))
     ro.done()
