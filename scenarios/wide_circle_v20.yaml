@@ -47,6 +47,7 @@ controller:
   lvtd_rr: 30.0
   alpha_u_min: 0.1
   anti_windup: false
+  leader_yaw_accel_feedforward: false
 vessels:
 - name: leader
   role: leader
@@ -88,23 +89,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_2
   role: follower
   offset:
@@ -118,23 +119,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_3
   role: follower
   offset:
@@ -148,23 +149,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_4
   role: follower
   offset:
@@ -178,23 +179,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_5
   role: follower
   offset:
@@ -208,23 +209,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_6
   role: follower
   offset:
@@ -238,23 +239,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_7
   role: follower
   offset:
@@ -268,23 +269,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_8
   role: follower
   offset:
@@ -298,23 +299,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_9
   role: follower
   offset:
@@ -328,23 +329,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_10
   role: follower
   offset:
@@ -358,23 +359,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_11
   role: follower
   offset:
@@ -388,23 +389,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_12
   role: follower
   offset:
@@ -418,23 +419,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_13
   role: follower
   offset:
@@ -448,23 +449,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_14
   role: follower
   offset:
@@ -478,23 +479,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_15
   role: follower
   offset:
@@ -508,23 +509,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_16
   role: follower
   offset:
@@ -538,23 +539,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_17
   role: follower
   offset:
@@ -568,23 +569,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_18
   role: follower
   offset:
@@ -598,23 +599,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_19
   role: follower
   offset:
@@ -628,23 +629,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_20
   role: follower
   offset:
@@ -658,20 +659,20 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0

@@ -47,6 +47,7 @@ controller:
   lvtd_rr: 30.0
   alpha_u_min: 0.1
   anti_windup: false
+  leader_yaw_accel_feedforward: false
 vessels:
 - name: leader
   role: leader
@@ -88,23 +89,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_2
   role: follower
   offset:
@@ -118,23 +119,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_3
   role: follower
   offset:
@@ -148,23 +149,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_4
   role: follower
   offset:
@@ -178,23 +179,23 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0
 - name: follower_5
   role: follower
   offset:
@@ -208,20 +209,20 @@ vessels:
     v: 0.0
     r: 0.0
   gains:
-    k1: 4.1
-    k2: 4.1
+    k1: 6.0
+    k2: 12.0
     T1: 0.1
     T2: 0.1
     lambda1: 0.0001
     lambda2: 30.0
-    lambda3: 0.055
+    lambda3: 20.0
     eta1: 0.1
     eta2: 0.1
     eps1: 0.01
     eps2: 0.01
     C: 10.0
   limits:
-    tau_u_max: 30.0
+    tau_u_max: 40.0
     tau_r_max: 20.0
-    dtau_u_max: 300.0
-    dtau_r_max: 200.0
+    dtau_u_max: 350.0
+    dtau_r_max: 180.0

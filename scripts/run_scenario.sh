@@ -2,18 +2,18 @@
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
-#                           [--in-process] [--no-record]
-# Starts the simulator, the leader and one process per follower, with localhost-only
-# discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress;
-# stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
+#                           [--in-process] [--group-followers] [--no-record]
+# Starts the simulator, the leader and one process per follower (--group-followers: all
+# followers in one process, on one executor), with localhost-only discovery and a free
+# ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -26,6 +26,7 @@ while [ $# -gt 0 ]; do
     --startup-timeout) [ $# -ge 2 ] || usage; startup_timeout="$2"; shift 2 ;;
     --in-process) inprocess=true; shift ;;
     --no-record) record=false; shift ;;
+    --group-followers) group=true; shift ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -77,6 +78,7 @@ fi
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
 bin_leader="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/leader"
 bin_follower="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/follower"
+bin_followers="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/followers"
 bin_recorder="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/recorder"
 pids=() names=()
 interrupted=false
@@ -114,10 +116,15 @@ while read -r vname role; do
   case "$role" in
     leader) start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
-    follower) start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
+    follower) $group && continue
+              start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
   esac
 done < <(echo "$info" | tail -n +2)
+if $group; then
+  start followers "$out/logs/followers.log" "$bin_followers" --executor "$executor" --ros-args \
+    -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
+fi
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
 "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \

@@ -1,13 +1,16 @@
 """Formation geometry eq. (4)-(6) and reference paths eq. (45)/(46): derivatives against finite differences."""
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from usv_formation.core.geometry import (follower_reference, formation_offsets_in_leader_frame,
+from usv_formation.core.formation import FollowerControl
+from usv_formation.core.geometry import (LeaderState, follower_reference, formation_offsets_in_leader_frame,
                                          leader_state, offset_from_polar)
 from usv_formation.core.paths import Circle, Lemniscate, Line, Waypoints
+from usv_sim.core.scenario import load_scenario
 
 
 def _fd_check(f, t, h=1e-4, rtol=1e-5, atol=1e-6):
@@ -83,3 +86,15 @@ def test_eq4_inverts_eq6():
     ls = leader_state(3.0, -2.0, 1.1, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     ref = follower_reference(ls, -1.5, 4.0)
     assert formation_offsets_in_leader_frame(ref.x, ref.y, ls) == pytest.approx((-1.5, 4.0))
+
+
+def test_follower_can_drop_the_leader_yaw_acceleration(line_path):
+    s = load_scenario(line_path)
+    off = dataclasses.replace(s, controller={**s.controller, "leader_yaw_accel_feedforward": False})
+    leader = LeaderState(1.0, 2.0, 0.3, 0.5, 0.2, 0.05, 0.01, -0.02, 0.4)
+    state = (0.0, 0.0, 0.2, 0.4, 0.0, 0.0)
+    _, with_ff = FollowerControl(s, s.followers[0]).step(state, leader)
+    _, without = FollowerControl(off, off.followers[0]).step(state, leader)
+    assert with_ff == follower_reference(leader, *s.followers[0].offset)
+    assert without == follower_reference(leader._replace(r_dot=0.0), *s.followers[0].offset)
+    assert without.x_ddot != with_ff.x_ddot and without[:4] == with_ff[:4]

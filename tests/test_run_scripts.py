@@ -58,3 +58,40 @@ def test_bad_scenario_starts_nothing(repo, tmp_path):
     assert r.stderr.strip().splitlines()[-1].startswith(f"error: {p}: duration: must be > 0")
     assert "Traceback" not in r.stderr
     assert not _no_orphans()
+
+
+def test_twenty_follower_v_in_one_process_converges_and_is_recorded(repo, tmp_path):
+    """Issue 6: a 20-follower V on the (wide) circle runs, converges and is recorded."""
+    p = tmp_path / "v20.yaml"
+    p.write_text(f"base: {repo / 'scenarios' / 'wide_circle_v20.yaml'}\nduration: 50.0\n")
+    r = _run(repo, p, "--group-followers", "--out", tmp_path / "out", timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics)
+    followers = {k: v for k, v in ros["vessels"].items() if k != "leader"}
+    assert len(followers) == 20 and max(v["settling_time_s"] for v in followers.values()) < 50.0
+    logs = tmp_path / "out" / "logs"
+    assert (logs / "followers.log").exists() and not (logs / "follower_1.log").exists()
+    assert not _no_orphans()
+    bag = tmp_path / "out" / "wide_circle_v20.mcap"
+    a = subprocess.run([str(repo / "scripts" / "analyze.sh"), str(bag), "--out", str(tmp_path / "an"), "--no-figures"],
+                       capture_output=True, text=True, timeout=600)
+    assert a.returncode == 0, a.stderr[-2000:]
+    assert_same_metrics(json.loads((tmp_path / "an" / "metrics.json").read_text()), ros, tol=0.0)
+
+
+@pytest.mark.parametrize("extra, expect", [
+    (["--vessels", "follower_1,nobody"], "--vessels nobody: not a follower"),
+    (["--vessels", "leader"], "--vessels leader: not a follower"),
+])
+def test_followers_group_refuses_unknown_vessels(repo, line_path, extra, expect):
+    exe = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "followers"
+    r = subprocess.run([str(exe), *extra, "--ros-args", "-p", f"scenario:={line_path}"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr
+
+
+def test_followers_group_needs_a_scenario(repo):
+    exe = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "followers"
+    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "parameter 'scenario' is required" in r.stderr

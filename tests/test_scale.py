@@ -68,3 +68,24 @@ def test_montecarlo_cli(repo, tmp_path, line_path):
     assert replay.seed == w and replay.plant_error == {"mass": 0.2, "damping": 0.2} and replay.random_phases
     r = subprocess.run([str(repo / "scripts" / "montecarlo.sh"), str(p), "--runs", "0"], capture_output=True, text=True)
     assert r.returncode == 2 and "--runs must be" in r.stderr
+
+
+def _v20(repo, duration, **controller):
+    s = load_scenario(repo / "scenarios" / "wide_circle_v20.yaml")
+    return dataclasses.replace(s, duration=duration, controller={**s.controller, **controller})
+
+
+def test_twenty_follower_v_converges(repo):
+    """Measured on scenarios/wide_circle_v20.yaml: every follower settles by 44 s, final error < 2 cm."""
+    m = run_headless(_v20(repo, 60.0)).metrics["vessels"]
+    followers = {k: v for k, v in m.items() if k != "leader"}
+    assert len(followers) == 20
+    assert max(v["settling_time_s"] for v in followers.values()) < 50.0
+    assert max(v["final_error_m"] for v in followers.values()) < 0.05
+
+
+def test_twenty_follower_v_fails_with_the_leader_yaw_acceleration_fed_forward(repo):
+    """The same V with r_l' in eq. (6)'s second derivative: the far slots stay out of the band."""
+    m = run_headless(_v20(repo, 60.0, leader_yaw_accel_feedforward=True)).metrics["vessels"]
+    assert max(v["final_error_m"] for k, v in m.items() if k != "leader") > 0.2
+    assert m["follower_1"]["final_error_m"] < m["follower_19"]["final_error_m"]

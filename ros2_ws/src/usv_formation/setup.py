@@ -21,6 +21,7 @@ setup(
             "simulate = usv_formation.headless:main",
             "leader = usv_formation.nodes.leader_node:main",
             "follower = usv_formation.nodes.follower_node:main",
+            "followers = usv_formation.nodes.follower_node:main_group",
             "recorder = usv_formation.nodes.recorder_node:main",
             "replay = usv_formation.nodes.replay_node:main",
         ],

@@ -7,6 +7,8 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2)
   followers_N_rtf              N followers abreast on case 2's line, multi-process, with the mean
                                resident memory per process (followers_N_rss_mb)
+  followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
+                               with its memory (followers_N_grouped_rss_mb)
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -54,12 +56,12 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
-                     rss: dict | None = None, tag="") -> float:
+                     rss: dict | None = None, tag="", group=False) -> float:
     """Real-time factor of one run_scenario.sh run; with `rss`, fills it with mean RSS [MB] per node."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"])
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else [])
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     samples: dict[str, list[int]] = {}
     while proc.poll() is None:
@@ -131,8 +133,14 @@ def main(argv: list[str] | None = None) -> int:
             res[f"followers_{n}_rtf"] = multiprocess_rtf(repo, followers_scenario(repo, n, dur, tmp), tmp,
                                                          record=False, rss=rss, tag=f"_f{n}")
             res[f"followers_{n}_rss_mb"] = {"simulator": rss.get("simulator"), "leader": rss.get("leader"),
-                                            "follower_mean": (sum(v for k, v in rss.items() if k.startswith("follower"))
-                                                              / max(1, sum(1 for k in rss if k.startswith("follower"))))}
+                                            "follower_mean": (sum(v for k, v in rss.items() if k.startswith("follower_"))
+                                                              / max(1, sum(1 for k in rss if k.startswith("follower_"))))}
+            print(f"  {n} followers in one process ({dur:g} s) ...", file=sys.stderr, flush=True)
+            rss = {}
+            res[f"followers_{n}_grouped_rtf"] = multiprocess_rtf(repo, followers_scenario(repo, n, dur, tmp), tmp,
+                                                                 record=False, rss=rss, tag=f"_g{n}", group=True)
+            res[f"followers_{n}_grouped_rss_mb"] = {"simulator": rss.get("simulator"), "leader": rss.get("leader"),
+                                                    "followers": rss.get("followers")}
         mc_dur = duration if args.quick else 200.0
         print(f"  Monte Carlo, 1000 runs of {mc_dur:g} s ...", file=sys.stderr, flush=True)
         res["montecarlo_1000_runs_s"] = montecarlo_seconds(repo, 1000, mc_dur, tmp)
@@ -156,12 +164,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nrecording: {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
           f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
           f"{res['recorder_overhead_pct']:.0f} %")
-    print(f"\n{'followers':>10}{'real-time factor':>18}{'RSS simulator [MB]':>20}{'RSS leader':>12}{'RSS per follower':>18}")
+    print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^36}")
+    print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"
+          f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}")
+    fmt = lambda x: "n/a" if x is None else f"{x:.0f}"  # noqa: E731
     for n in FOLLOWERS:
-        r = res[f"followers_{n}_rss_mb"]
-        fmt = lambda x: "n/a" if x is None else f"{x:.0f}"  # noqa: E731
-        print(f"{n:>10}{res[f'followers_{n}_rtf']:>17.2f}x{fmt(r['simulator']):>20}{fmt(r['leader']):>12}"
-              f"{fmt(r['follower_mean']):>18}")
+        r, g = res[f"followers_{n}_rss_mb"], res[f"followers_{n}_grouped_rss_mb"]
+        print(f"{n:>10}{res[f'followers_{n}_rtf']:>8.2f}x{fmt(r['simulator']):>14}{fmt(r['leader']):>12}"
+              f"{fmt(r['follower_mean']):>13}{res[f'followers_{n}_grouped_rtf']:>8.2f}x{fmt(g['simulator']):>9}"
+              f"{fmt(g['followers']):>15}")
     print(f"\nmontecarlo_1000_runs_s {res['montecarlo_1000_runs_s']:.1f} "
           f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)")
     if args.json:

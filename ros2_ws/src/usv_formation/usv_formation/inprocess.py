@@ -23,7 +23,7 @@ from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.nodes.common import NodeSetupError, make_executor, spin_until_done
 from usv_sim.nodes.simulator_node import SimulatorNode
 
-from .nodes.follower_node import FollowerNode
+from .nodes.follower_node import FollowerGroup
 from .nodes.leader_node import LeaderNode
 
 
@@ -54,7 +54,8 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
         ex = make_executor(executor, ctx)
         nodes.append(SimulatorNode(context=ctx, parameter_overrides=_params(sim)))
         nodes.append(LeaderNode(context=ctx, namespace=f"/{scenario.leader.name}", parameter_overrides=_params(ctl)))
-        nodes += [FollowerNode(context=ctx, namespace=f"/{nm}", parameter_overrides=_params(ctl)) for nm in names]
+        if names:   # one leader-state subscription for all of them
+            nodes += FollowerGroup(names, context=ctx, parameter_overrides=_params(ctl)).nodes
         if extra_nodes is not None:
             nodes += list(extra_nodes(ctx))
         for n in nodes:

@@ -4,8 +4,10 @@ Runs scripts/run_scenario.sh on case 1 stretched to S seconds of simulated time
 (recorded), samples the resident memory (RSS) of every node process every 10 s,
 then streams the bag once to check that it is complete, that every per-step
 topic has one message per step and that log times never go backwards.  Prints
-per process the RSS at the first sample after start-up, at the end, and the
-growth per simulated hour.
+per process the RSS 20 s after start-up, at the end of a warm-up (the first tenth
+of the run, at most 10 min of wall time), at the end, and the growth per simulated
+hour after the warm-up (lock-step runs at a steady rate, so wall time maps to
+simulated time through the run's real-time factor).
 """
 from __future__ import annotations
 
@@ -94,17 +96,25 @@ def main(argv=None) -> int:
               "bag_bytes": bag.stat().st_size, "bag_messages": sum(counts.values()),
               "per_step_topics_complete": not short, "topics_short": short,
               "log_time_went_backwards": backwards, "rss_kb": {}}
-    hours = info["sim_time_s"] / 3600.0
     print(f"{info['sim_time_s']:g} s simulated in {info['wall_time_s']:.0f} s wall "
           f"({info['real_time_factor']:.1f}x); bag {bag.stat().st_size / 1e6:.0f} MB, {sum(counts.values())} messages; "
           f"per-step topics complete: {not short}; log time backwards: {backwards}")
-    print(f"{'process':<12}{'RSS start [MB]':>16}{'RSS end [MB]':>14}{'growth [MB per sim hour]':>26}")
+    with open(bag, "rb") as f:
+        report["bag_chunks"] = len(make_reader(f).get_summary().chunk_indexes)
+    print(f"bag chunks: {report['bag_chunks']}")
+    print(f"{'process':<12}{'RSS 20 s [MB]':>15}{'after warm-up':>15}{'end [MB]':>10}"
+          f"{'growth after warm-up [MB per sim hour]':>40}")
     for name, s in sorted(samples.items()):
-        first = s[min(2, len(s) - 1)][1]    # after start-up (20 s)
-        end = s[-1][1]
-        growth = (end - first) / 1024 / max(hours, 1e-9)
-        report["rss_kb"][name] = {"start": first, "end": end, "samples": len(s)}
-        print(f"{name:<12}{first / 1024:>16.1f}{end / 1024:>14.1f}{growth:>26.2f}")
+        first = s[min(2, len(s) - 1)]                 # 20 s after start-up
+        warm_wall = min(s[-1][0] / 10.0, 600.0)
+        warm = next(x for x in s if x[0] >= warm_wall)
+        end = s[-1]
+        sim_hours_after = (end[0] - warm[0]) * info["real_time_factor"] / 3600.0
+        growth = (end[1] - warm[1]) / 1024 / max(sim_hours_after, 1e-9)
+        report["rss_kb"][name] = {"start": first[1], "after_warm_up": warm[1], "warm_up_wall_s": round(warm[0], 1),
+                                  "end": end[1], "samples": len(s),
+                                  "growth_mb_per_sim_hour_after_warm_up": round(growth, 3)}
+        print(f"{name:<12}{first[1] / 1024:>15.1f}{warm[1] / 1024:>15.1f}{end[1] / 1024:>10.1f}{growth:>40.2f}")
     (out / "soak.json").write_text(json.dumps(report, indent=2) + "\n")
     return 0 if not short and backwards == 0 else 1
 

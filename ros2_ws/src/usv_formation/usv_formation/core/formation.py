@@ -58,12 +58,23 @@ class LeaderControl:
 
 
 class FollowerControl:
-    """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader."""
+    """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader.
+
+    `controller.leader_yaw_accel_feedforward: false` drops the leader's yaw
+    acceleration r_l' from the desired point's acceleration (the terms -r_l' b and
+    r_l' a of geometry.follower_reference).  Those terms scale with the slot's
+    distance from the leader: in a large formation they turn the leader's response
+    to the oscillating yaw disturbance into a lateral acceleration that a far,
+    underactuated follower cannot follow (docs/performance.md, the 20-follower V).
+    """
 
     def __init__(self, scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None, xp=SCALAR_MATH):
         self.offset = vessel.offset
         self.controller = make_controller(scenario, vessel, lvtd, xp)
+        self.yaw_accel_feedforward = scenario.controller["leader_yaw_accel_feedforward"]
 
     def step(self, state, leader: LeaderState) -> tuple[tuple[float, float], Reference]:
+        if not self.yaw_accel_feedforward:
+            leader = leader._replace(r_dot=0.0 * leader.r_dot)   # keeps a batch's array shape
         ref = follower_reference(leader, *self.offset)
         return self.controller.step(state, ref), ref

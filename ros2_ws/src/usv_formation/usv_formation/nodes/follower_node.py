@@ -5,16 +5,22 @@ leader's `formation_state` of step k.  Real time (`lockstep:=false`): computes o
 every `odom` with the newest leader state; if that is older than
 `leader_timeout_s` (wall clock), it holds a safe command, zero thrust.
 Adapter over usv_formation.core.formation.FollowerControl.
+
+`followers` (main_group) runs several followers in one process on one executor:
+one FollowerNode per vessel, each in its namespace, and one shared subscription to
+the leader's state, so a step's leader state is delivered to the process once.
 """
 from __future__ import annotations
 
+import sys
 import time
 
 from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import STEP_QOS, run_node
+from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.nodes.common import STEP_QOS, NodeSetupError, pop_option, run_node
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
@@ -24,16 +30,18 @@ from .controller_node import ControllerNode
 class FollowerNode(ControllerNode):
     role = "follower"
 
-    def __init__(self, **kwargs):
+    def __init__(self, subscribe_leader: bool = True, **kwargs):
+        """`subscribe_leader=False`: someone else calls _on_leader (a FollowerGroup)."""
         super().__init__("follower", **kwargs)
         leader = self.scenario.leader.name
-        topic = self.params.declare("leader_state_topic", f"/{leader}/formation_state",
+        self.leader_topic = topic = self.params.declare("leader_state_topic", f"/{leader}/formation_state",
                                     "the leader's formation_state topic")
         self.leader_timeout = self.params.declare(
             "leader_timeout_s", 1.0, "real time: a leader state older than this is stale (wall s)", 0.001, 3600.0)
         self.params.check_overrides()
         self.core = FollowerControl(self.scenario, self.vessel, self.lvtd)
-        self.create_subscription(MultiDOFJointTrajectory, topic, self._on_leader, STEP_QOS)
+        if subscribe_leader:
+            self.create_subscription(MultiDOFJointTrajectory, topic, self._on_leader, STEP_QOS)
         self.odom: dict[int, tuple] = {}          # lock-step: own states waiting for the leader's
         self.leader: dict[int, LeaderState] = {}  # lock-step: leader states waiting for ours
         self.latest_leader: LeaderState | None = None
@@ -99,9 +107,62 @@ class FollowerNode(ControllerNode):
         self.answer(k, tau, ref)
 
 
+class FollowerGroup:
+    """Followers of one scenario in one process: their nodes, one leader subscription.
+
+    Parameters given to the process (`--ros-args -p name:=value`) reach every node.
+    """
+
+    def __init__(self, names: list[str], context=None, parameter_overrides=None):
+        if not names:
+            raise NodeSetupError("followers: no follower to run")
+        self.nodes: list[FollowerNode] = []
+        try:
+            for nm in names:
+                self.nodes.append(FollowerNode(subscribe_leader=False, context=context, namespace=f"/{nm}",
+                                               parameter_overrides=parameter_overrides))
+        except Exception:
+            for node in self.nodes:
+                node.destroy_node()
+            raise
+        hub = self.nodes[0]
+        hub.create_subscription(MultiDOFJointTrajectory, hub.leader_topic, self._on_leader, STEP_QOS)
+
+    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
+        for node in self.nodes:
+            node._on_leader(m)
+
+
+def group_names(scenario, wanted: str) -> list[str]:
+    """The followers to run: all of the scenario's (wanted == "") or a comma list of them."""
+    names = [v.name for v in scenario.followers]
+    if not wanted:
+        return names
+    picked = [w.strip() for w in wanted.split(",") if w.strip()]
+    unknown = [w for w in picked if w not in names]
+    if unknown:
+        raise NodeSetupError(f"followers: --vessels {', '.join(unknown)}: not a follower of "
+                             f"{scenario.source} (followers: {', '.join(names)})")
+    return picked
+
+
+def scenario_argument(argv: list[str]) -> str:
+    """The value of `-p scenario:=PATH` after --ros-args (the group reads it before any node exists)."""
+    args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    for flag, value in zip(args, args[1:]):
+        if flag in ("-p", "--param") and value.startswith("scenario:="):
+            return value.split(":=", 1)[1]
+    raise NodeSetupError("followers: parameter 'scenario' is required (--ros-args -p scenario:=FILE)")
+
+
 def main(args=None) -> int:
     return run_node(FollowerNode, args)
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def main_group(argv=None) -> int:
+    """`followers [--executor events|single] [--vessels a,b] --ros-args -p scenario:=FILE ...`"""
+    wanted, argv = pop_option(sys.argv if argv is None else argv, "--vessels", "")
+
+    def make():
+        return FollowerGroup(group_names(load_scenario(scenario_argument(argv)), wanted)).nodes
+    return run_node(make, argv)

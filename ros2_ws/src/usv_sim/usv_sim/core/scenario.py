@@ -72,7 +72,8 @@ class Scenario:
     random_phases: bool
     noise: MeasurementNoise
     initial_spread: dict[str, float]  # {"position": m, "heading": rad}: uniform +- added to each initial pose
-    controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup, sway_estimate_in_vdot
+    controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup, sway_estimate_in_vdot,
+                                    # leader_yaw_accel_feedforward
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
     extra: dict[str, Any] = field(default_factory=dict)
@@ -397,6 +398,7 @@ def parse_scenario(data: Any, source: str) -> Scenario:
         "alpha_u_min": rc.number("alpha_u_min", 0.1, lo=0.0, lo_strict=True, hi=10.0),
         "anti_windup": rc.boolean("anti_windup", False),
         "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", False),
+        "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
     }
     rc.done()
     if controller["lvtd_rr"] * dt >= 1.0:

@@ -84,19 +84,26 @@ def spin_until_done(executor, done: Future, context=None) -> None:
         executor.spin_until_future_complete(done, timeout_sec=0.25)
 
 
-def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, list[str]]:
-    """Remove `--executor KIND` from argv (it is ours, not a ROS argument)."""
+def pop_option(argv: list[str], flag: str, default: str) -> tuple[str, list[str]]:
+    """Remove `FLAG VALUE` from argv (an option of ours, not a ROS argument)."""
     argv = list(argv)
-    kind = default
-    if "--executor" in argv:
-        i = argv.index("--executor")
-        kind = argv[i + 1] if i + 1 < len(argv) else ""
+    value = default
+    if flag in argv:
+        i = argv.index(flag)
+        value = argv[i + 1] if i + 1 < len(argv) else ""
         del argv[i:i + 2]
-    return kind, argv
+    return value, argv
+
+
+def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, list[str]]:
+    """Remove `--executor KIND` from argv."""
+    return pop_option(argv, "--executor", default)
 
 
 def run_node(make_node, argv=None) -> int:
-    """Jazzy entry point around a node factory; returns the exit code.
+    """Jazzy entry point around a node factory (one node, or a list on one executor).
+
+    Returns the exit code.
 
     `--executor single|events` (before --ros-args) picks the executor.  A
     NodeSetupError or ScenarioError is printed as one line and gives exit code 2.
@@ -105,11 +112,14 @@ def run_node(make_node, argv=None) -> int:
     """
     executor_kind, argv = pop_executor_arg(sys.argv if argv is None else argv)
     rclpy.init(args=argv)
-    node, code = None, 0
+    nodes, code = [], 0
     try:
         executor = make_executor(executor_kind)
-        node = make_node()
-        executor.add_node(node)
+        made = make_node()
+        nodes = made if isinstance(made, list) else [made]
+        for node in nodes:
+            executor.add_node(node)
+        node = nodes[0]
         spin_until_done(executor, getattr(node, "done_future", None) or Future())
         code = getattr(node, "exit_code", 0)
     except (NodeSetupError, ScenarioError) as exc:
@@ -118,7 +128,7 @@ def run_node(make_node, argv=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
