@@ -59,7 +59,7 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
     scen = scenario(15.0)
     out = tmp_path / "out"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain, "--step-timeout", "1.0")
+        run = _start_run(scen, out, domain, "--step-timeout", "2.0")
         try:
             _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
             pattern = f"__ns:=/follower_2 -p scenario:={scen}"

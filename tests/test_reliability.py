@@ -1,5 +1,7 @@
 """Failing safely: non-finite commands, divergence, parameter refusal, intruding publishers."""
+import json
 import math
+import subprocess
 
 import numpy as np
 import pytest
@@ -47,7 +49,6 @@ def test_divergence_names_vessel_quantity_and_step():
 
 
 def test_headless_divergence_exits_3_with_names(repo, tmp_path, line_path):
-    import subprocess
     p = tmp_path / "div.yaml"
     p.write_text(f"base: {line_path}\nmodel: {{m11: 0.0001, d11: 0.0, d11_abs: 0.0}}\nduration: 5.0\n")
     r = subprocess.run([str(repo / "scripts" / "simulate.sh"), str(p), "--out", str(tmp_path / "o")],
@@ -112,3 +113,14 @@ def test_second_publisher_on_cmd_wrench_is_reported(tmp_path, line_path):
         assert run_graph(p, domain, tmp_path / "m.json", extra_nodes=intruder) == 0
     m = json.loads((tmp_path / "m.json").read_text())
     assert m["extra_publishers"] == {"follower_1": 2}
+
+
+def test_soak_script_checks_the_bag_and_reports_memory(repo, tmp_path):
+    r = subprocess.run([str(repo / "scripts" / "soak.sh"), "--sim-seconds", "40", "--out", str(tmp_path / "soak")],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    report = json.loads((tmp_path / "soak" / "soak.json").read_text())
+    assert report["steps"] == 4000 and report["per_step_topics_complete"] and report["log_time_went_backwards"] == 0
+    assert {"simulator", "leader", "follower_1", "follower_2", "recorder"} <= set(report["rss_kb"])
+    assert report["bag_chunks"] >= 1 and report["chunk_index_mb"] > 0
+    assert "growth after warm-up" in r.stdout

@@ -1,7 +1,8 @@
 """`reproduce [--out DIR] [--sweeps]`: both paper cases, with and without LVTD, clean and
 with sensor noise, through the headless core; writes DIR/<run>/metrics.json and
 DIR/comparison.md (the tables in docs/reproduction.md), and prints it.  `--sweeps`
-adds a control-period sweep and a sensor-noise sweep.
+adds a control-period sweep, a sensor-noise sweep and the large-formation table of
+docs/performance.md (the 20-follower V of scenarios/wide_circle_v20.yaml).
 """
 from __future__ import annotations
 
@@ -102,6 +103,49 @@ def noise_sweep(scenarios: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def large_formation_table(folder: Path) -> str:
+    """The 20-follower V with case 1's or case 2's follower gains, r_l' fed forward or not."""
+    v20 = load_scenario(folder / "wide_circle_v20.yaml")
+    case1 = load_scenario(folder / "circle_parallel.yaml").followers[0]
+
+    def variant(gains_of_case1: bool, feedforward: bool, oscillations: bool = True):
+        vessels = []
+        for v in v20.vessels:
+            if v.role == "follower" and gains_of_case1:
+                v = dataclasses.replace(v, gains=case1.gains, limits=case1.limits)
+            if not oscillations:
+                d = v.disturbance
+                v = dataclasses.replace(v, disturbance=dataclasses.replace(
+                    d, surge=dataclasses.replace(d.surge, terms=()), yaw=dataclasses.replace(d.yaw, terms=())))
+            vessels.append(v)
+        return dataclasses.replace(v20, vessels=tuple(vessels),
+                                   controller={**v20.controller, "leader_yaw_accel_feedforward": feedforward})
+
+    rows = [("case 1's follower gains, r' fed forward", variant(True, True)),
+            ("case 1's follower gains, r' not fed forward", variant(True, False)),
+            ("case 2's follower gains, r' fed forward", variant(False, True)),
+            ("case 2's follower gains, r' not fed forward (the scenario)", variant(False, False)),
+            ("case 2's follower gains, r' fed forward, no oscillating surge/yaw disturbance",
+             variant(False, True, oscillations=False))]
+    lines = ["| setting | worst follower steady RMS [m] | last follower settled [s] |", "|---|---|---|"]
+    for label, sc in rows:
+        m = run_headless(sc).metrics
+        f = [v for v in m["vessels"].values() if v["role"] == "follower"]
+        worst = max(f, key=lambda v: v["settling_time_s"])
+        lines.append(f"| {label} | {max(v['steady_rms_error_m'] for v in f):.3f} | "
+                     f"{_settle(m, worst['settling_time_s'])} |")
+    lines += ["", "| paper case | worst follower steady RMS [cm]: r' fed forward (default) / not |", "|---|---|"]
+    for base, _ in CASES:
+        sc = load_scenario(folder / f"{base}.yaml")
+        cells = []
+        for ff in (True, False):
+            m = run_headless(dataclasses.replace(sc, controller={**sc.controller,
+                                                                 "leader_yaw_accel_feedforward": ff})).metrics
+            cells.append(max(v["steady_rms_error_m"] for v in m["vessels"].values() if v["role"] == "follower"))
+        lines.append(f"| {base} | {cells[0] * 100:.1f} / {cells[1] * 100:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="reproduce", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="runs/reproduction", help="output folder")
@@ -149,6 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         table += "\nControl period sweep (LVTD on):\n\n" + period_sweep(bases)
         table += "\nSensor noise sweep (seed 1; scale 1 = " + ", ".join(
             f"{k} {v:g}" for k, v in NOISE_FULL.items()) + "):\n\n" + noise_sweep(bases)
+        table += ("\nThe 20-follower V of wide_circle_v20.yaml (docs/performance.md):\n\n"
+                  + large_formation_table(Path(args.scenarios)))
     (out / "comparison.md").write_text(table)
     print(table)
     return 0

@@ -17,6 +17,7 @@ import os
 import subprocess
 import sys
 import time
+import tracemalloc
 from pathlib import Path
 
 from mcap.reader import make_reader
@@ -30,6 +31,16 @@ def rss_kb(pid: int) -> int | None:
     except OSError:
         return None
     return None
+
+
+def chunk_index_memory(bag: Path) -> tuple[int, int]:
+    """(chunks, bytes of Python memory their ChunkIndex records take), as mcap's Writer holds them."""
+    tracemalloc.start()
+    with open(bag, "rb") as f:
+        summary = make_reader(f).get_summary()
+    held = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    return len(summary.chunk_indexes), held
 
 
 def node_pids(scenario: Path) -> dict[str, int]:
@@ -99,9 +110,10 @@ def main(argv=None) -> int:
     print(f"{info['sim_time_s']:g} s simulated in {info['wall_time_s']:.0f} s wall "
           f"({info['real_time_factor']:.1f}x); bag {bag.stat().st_size / 1e6:.0f} MB, {sum(counts.values())} messages; "
           f"per-step topics complete: {not short}; log time backwards: {backwards}")
-    with open(bag, "rb") as f:
-        report["bag_chunks"] = len(make_reader(f).get_summary().chunk_indexes)
-    print(f"bag chunks: {report['bag_chunks']}")
+    chunks, index_bytes = chunk_index_memory(bag)
+    report["bag_chunks"], report["chunk_index_mb"] = chunks, round(index_bytes / 2**20, 2)
+    print(f"bag chunks: {chunks}; their index in memory (what an MCAP writer keeps until it writes the "
+          f"summary): {index_bytes / 2**20:.1f} MB, {index_bytes / max(chunks, 1):.0f} bytes per chunk")
     print(f"{'process':<12}{'RSS 20 s [MB]':>15}{'after warm-up':>15}{'end [MB]':>10}"
           f"{'growth after warm-up [MB per sim hour]':>40}")
     for name, s in sorted(samples.items()):

@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.nodes import messages as msg
-from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.core.scenario import load_scenario
 from usv_sim.nodes.common import STEP_QOS, NodeSetupError, pop_option, run_node
 
 from ..core.formation import FollowerControl
@@ -166,3 +166,7 @@ def main_group(argv=None) -> int:
     def make():
         return FollowerGroup(group_names(load_scenario(scenario_argument(argv)), wanted)).nodes
     return run_node(make, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -127,6 +127,10 @@ def run_node(make_node, argv=None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
+    except Exception:
+        if rclpy.ok():
+            raise
+        code = 130      # SIGINT/SIGTERM shut the context down while a callback was publishing
     finally:
         for node in nodes:
             node.destroy_node()

@@ -6,10 +6,10 @@ Lock-step (default): publish step k (clock, each vessel's odom and true disturba
 wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+1.
   * Messages lost at start-up are recovered: after `retry_s` without an answer the
     simulator publishes step k again for the vessels that have not answered.
-  * A vessel that has not answered after `step_timeout_s` gets zero thrust for the
-    step, is counted as missed and marked degraded; a degraded vessel is no longer
-    waited for until it is heard from again (then it is, and rejoins when it answers
-    a step in time).  If every vessel is degraded (a stall of the whole machine),
+  * A vessel that has not answered after `step_timeout_s` (step 0: `startup_timeout_s`,
+    if longer) gets zero thrust for the step, is counted as missed and marked degraded;
+    a degraded vessel is no longer waited for until it is heard from again (then it
+    is, and rejoins when it answers a step in time).  If every vessel is degraded (a stall of the whole machine),
     each step waits up to 0.1 s for them.
 Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; each
 vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
@@ -96,8 +96,10 @@ class SimulatorNode(Node):
         self.recorder_ready = not self.wait_for_recorder
         if self.wait_for_recorder:
             self.create_subscription(Bool, "/recorder/ready", self._on_recorder_ready, LATCHED)
+        self.cmd_subs = []
         for i, nm in enumerate(self.names):
-            self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench", lambda m, i=i: self._on_cmd(i, m), STEP_QOS)
+            self.cmd_subs.append(self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench",
+                                                          lambda m, i=i: self._on_cmd(i, m), STEP_QOS))
             self.create_subscription(PoseStamped, f"/{nm}/desired_pose", lambda m, i=i: self._on_desired(i, m), STEP_QOS)
 
         self.k = 0
@@ -133,8 +135,9 @@ class SimulatorNode(Node):
         self.recorder_ready = bool(m.data)
 
     def _ready(self) -> np.ndarray:
-        return np.array([self.count_subscribers(f"/{nm}/odom") >= 1 and self.count_publishers(f"/{nm}/cmd_wrench") >= 1
-                         for nm in self.names])
+        """Per vessel: its odom and its cmd_wrench matched to a controller (not only discovered)."""
+        return np.array([self.odom_pubs[i].get_subscription_count() >= 1 and self.cmd_subs[i].get_publisher_count() >= 1
+                         for i in range(len(self.names))])
 
     def _start(self, ready: np.ndarray) -> None:
         if not ready.all():
@@ -286,14 +289,16 @@ class SimulatorNode(Node):
             return
         skipped = self._skipped()
         waiting = ~(self._answered() | skipped)
+        # step 0 is still start-up: a controller already matched may not be spinning yet
+        timeout = max(self.step_timeout, self.startup_timeout) if self.k == 0 else self.step_timeout
         if skipped.all():
             if now - self._step_wall >= min(self.step_timeout, ALL_DEGRADED_WAIT_S):
                 self._advance(~self._answered())
             elif now - self._last_publish_wall >= self.retry_s:
                 self._publish_step(np.nonzero(~self._answered())[0])
-        elif now - self._step_wall >= self.step_timeout:
+        elif now - self._step_wall >= timeout:
             names = ", ".join(np.array(self.names)[waiting])
-            self.get_logger().warning(f"step {self.k}: no answer from {names} within {self.step_timeout:g} s: "
+            self.get_logger().warning(f"step {self.k}: no answer from {names} within {timeout:g} s: "
                                       "zero thrust, marked degraded")
             self.degraded |= waiting
             self._advance(~self._answered())
