@@ -62,7 +62,9 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
            "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else [])
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out.mkdir(parents=True, exist_ok=True)
+    log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[int]] = {}
     while proc.poll() is None:
         time.sleep(0.5)
@@ -72,8 +74,9 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
                 kb = rss_kb(pid)
                 if kb:
                     samples.setdefault(name, []).append(kb)
-    _, err = proc.communicate()
+    log.close()
     if proc.returncode != 0:
+        err = (out / "run.log").read_text()
         raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode}):\n{err[-2000:]}")
     if rss is not None:
         rss.update({k: sum(v) / len(v) / 1024 for k, v in samples.items()})

@@ -67,8 +67,10 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     scen = out / "soak.yaml"
     scen.write_text(f"base: {repo / 'scenarios' / 'circle_parallel.yaml'}\nname: soak\nduration: {args.sim_seconds}\n")
+    # the run's output goes to a file: a pipe nobody reads fills up in an hour and stalls the run
+    run_log = open(out / "run.log", "w")
     run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(scen), "--out", str(out / "run")],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                           stdout=run_log, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[tuple[float, int]]] = {}
     t0 = time.monotonic()
     with open(out / "rss.csv", "w") as csv:        # written as it goes: survives a failed run
@@ -81,7 +83,8 @@ def main(argv=None) -> int:
                     samples.setdefault(name, []).append((time.monotonic() - t0, kb))
                     csv.write(f"{time.monotonic() - t0:.1f},{name},{kb}\n")
             csv.flush()
-    log = run.stdout.read()
+    run_log.close()
+    log = (out / "run.log").read_text()
     if run.returncode != 0:
         print(log[-3000:])
         print(f"error: the run failed ({run.returncode})", file=sys.stderr)

@@ -23,7 +23,7 @@ from std_msgs.msg import Float64MultiArray
 
 from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import STEP_QOS, DeclaredParameters, NodeSetupError
+from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError
 
 TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
               "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
@@ -58,10 +58,10 @@ class ControllerNode(Node):
                       0.0, 1e6, dynamic=True)
         self.clock = msg.StepClock(self.scenario.control_period)
 
-        self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", STEP_QOS)
-        self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", STEP_QOS)
-        self.estimate_pub = self.create_publisher(WrenchStamped, "disturbance_estimate", STEP_QOS)
-        self.terms_pub = self.create_publisher(Float64MultiArray, "control_terms", STEP_QOS)
+        self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
+        self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", PUBLISH_QOS)
+        self.estimate_pub = self.create_publisher(WrenchStamped, "disturbance_estimate", PUBLISH_QOS)
+        self.terms_pub = self.create_publisher(Float64MultiArray, "control_terms", PUBLISH_QOS)
         self.create_subscription(Odometry, "odom", self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.last_k = -1

@@ -11,7 +11,7 @@ from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import STEP_QOS, run_node
+from usv_sim.nodes.common import PUBLISH_QOS, run_node
 
 from ..core.formation import LeaderControl
 from .controller_node import ControllerNode
@@ -24,8 +24,8 @@ class LeaderNode(ControllerNode):
         super().__init__("leader", **kwargs)
         self.params.check_overrides()
         self.core = LeaderControl(self.scenario, self.lvtd)
-        self.state_pub = self.create_publisher(MultiDOFJointTrajectory, "formation_state", STEP_QOS)
-        self.pose_pub = self.create_publisher(PoseStamped, "leader_pose", STEP_QOS)
+        self.state_pub = self.create_publisher(MultiDOFJointTrajectory, "formation_state", PUBLISH_QOS)
+        self.pose_pub = self.create_publisher(PoseStamped, "leader_pose", PUBLISH_QOS)
         self.get_logger().info(f"leader '{self.vessel.name}' on {self.scenario.reference['type']} path, "
                                f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
 

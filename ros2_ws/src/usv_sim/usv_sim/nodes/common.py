@@ -14,6 +14,10 @@ from usv_sim.core.scenario import ScenarioError
 
 # Lock-step traffic: reliable, a few messages deep (at most one step is in flight).
 STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Per-step publishers keep 10 s of history (at 100 Hz) for reliable delivery: a recorder
+# starved of CPU for a while catches up instead of losing messages (the lock-step does
+# not wait for it).  Subscribers keep STEP_QOS.
+PUBLISH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class NodeSetupError(RuntimeError):

@@ -46,7 +46,7 @@ from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import build_plant
 
 from . import messages as msg
-from .common import STEP_QOS, DeclaredParameters, NodeSetupError, run_node
+from .common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, run_node
 
 WATCHDOG_PERIOD_S = 0.02
 # When every vessel is degraded nothing drives the pace: wait this long per step for any
@@ -86,12 +86,12 @@ class SimulatorNode(Node):
         n = len(self.names)
         self.acc = MetricsAccumulator(self.names, [v.role for v in s.vessels], s.control_period, s.band_m)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
-        self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", STEP_QOS) for nm in self.names]
-        self.dist_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/disturbance", STEP_QOS) for nm in self.names]
-        self.truth_pubs = [self.create_publisher(Odometry, f"/{nm}/ground_truth", STEP_QOS) for nm in self.names]
-        self.applied_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/applied_wrench", STEP_QOS)
+        self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", PUBLISH_QOS) for nm in self.names]
+        self.dist_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/disturbance", PUBLISH_QOS) for nm in self.names]
+        self.truth_pubs = [self.create_publisher(Odometry, f"/{nm}/ground_truth", PUBLISH_QOS) for nm in self.names]
+        self.applied_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/applied_wrench", PUBLISH_QOS)
                              for nm in self.names]
-        self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", STEP_QOS)
+        self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", PUBLISH_QOS)
         self.done_pub = self.create_publisher(UInt64, "/simulator/done", LATCHED)
         self.recorder_ready = not self.wait_for_recorder
         if self.wait_for_recorder:
