@@ -127,13 +127,14 @@ def large_formation_table(folder: Path) -> str:
             ("case 2's follower gains, r' not fed forward (the scenario)", variant(False, False)),
             ("case 2's follower gains, r' fed forward, no oscillating surge/yaw disturbance",
              variant(False, True, oscillations=False))]
+    def followers(m):
+        return [v for v in m["vessels"].values() if v["role"] == "follower"]
+
     lines = ["| setting | worst follower steady RMS [m] | last follower settled [s] |", "|---|---|---|"]
     for label, sc in rows:
         m = run_headless(sc).metrics
-        f = [v for v in m["vessels"].values() if v["role"] == "follower"]
-        worst = max(f, key=lambda v: v["settling_time_s"])
-        lines.append(f"| {label} | {max(v['steady_rms_error_m'] for v in f):.3f} | "
-                     f"{_settle(m, worst['settling_time_s'])} |")
+        last = max(v["settling_time_s"] for v in followers(m))
+        lines.append(f"| {label} | {max(v['steady_rms_error_m'] for v in followers(m)):.3f} | {_settle(m, last)} |")
     lines += ["", "| paper case | worst follower steady RMS [cm]: r' fed forward (default) / not |", "|---|---|"]
     for base, _ in CASES:
         sc = load_scenario(folder / f"{base}.yaml")
@@ -141,7 +142,7 @@ def large_formation_table(folder: Path) -> str:
         for ff in (True, False):
             m = run_headless(dataclasses.replace(sc, controller={**sc.controller,
                                                                  "leader_yaw_accel_feedforward": ff})).metrics
-            cells.append(max(v["steady_rms_error_m"] for v in m["vessels"].values() if v["role"] == "follower"))
+            cells.append(max(v["steady_rms_error_m"] for v in followers(m)))
         lines.append(f"| {base} | {cells[0] * 100:.1f} / {cells[1] * 100:.1f} |")
     return "\n".join(lines) + "\n"
 

@@ -84,9 +84,8 @@ def main(argv=None) -> int:
                     csv.write(f"{time.monotonic() - t0:.1f},{name},{kb}\n")
             csv.flush()
     run_log.close()
-    log = (out / "run.log").read_text()
     if run.returncode != 0:
-        print(log[-3000:])
+        print((out / "run.log").read_text()[-3000:])
         print(f"error: the run failed ({run.returncode})", file=sys.stderr)
         return 1
     info = json.loads((out / "run" / "run_info.json").read_text())

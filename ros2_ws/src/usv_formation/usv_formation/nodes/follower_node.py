@@ -31,7 +31,7 @@ class FollowerNode(ControllerNode):
     role = "follower"
 
     def __init__(self, subscribe_leader: bool = True, **kwargs):
-        """`subscribe_leader=False`: someone else calls _on_leader (a FollowerGroup)."""
+        """`subscribe_leader=False`: someone else calls take_leader (a FollowerGroup)."""
         super().__init__("follower", **kwargs)
         leader = self.scenario.leader.name
         self.leader_topic = topic = self.params.declare("leader_state_topic", f"/{leader}/formation_state",
@@ -56,12 +56,19 @@ class FollowerNode(ControllerNode):
         return self.core.controller
 
     def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
+        parsed = self.parse_leader(m)
+        if parsed is not None:
+            self.take_leader(*parsed)
+
+    def parse_leader(self, m: MultiDOFJointTrajectory) -> tuple[int, LeaderState] | None:
+        """(step, leader state) of a formation_state message; None (logged) if malformed."""
         try:
-            ls = LeaderState(*msg.leader_state_fields(m))
+            return self.clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
         except ValueError as exc:
             self.get_logger().error(f"ignoring a malformed leader state: {exc}")
-            return
-        k = self.clock.step_of(m.header.stamp)
+            return None
+
+    def take_leader(self, k: int, ls: LeaderState) -> None:
         self.latest_leader, self.latest_leader_wall = ls, time.monotonic()
         if self.lockstep:
             self.leader[k] = ls
@@ -125,12 +132,15 @@ class FollowerGroup:
             for node in self.nodes:
                 node.destroy_node()
             raise
-        hub = self.nodes[0]
-        hub.create_subscription(MultiDOFJointTrajectory, hub.leader_topic, self._on_leader, STEP_QOS)
+        self.hub = self.nodes[0]
+        self.hub.create_subscription(MultiDOFJointTrajectory, self.hub.leader_topic, self._on_leader, STEP_QOS)
 
     def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
-        for node in self.nodes:
-            node._on_leader(m)
+        """Parse the leader's state once, then hand it to every follower."""
+        parsed = self.hub.parse_leader(m)
+        if parsed is not None:
+            for node in self.nodes:
+                node.take_leader(*parsed)
 
 
 def group_names(scenario, wanted: str) -> list[str]:
