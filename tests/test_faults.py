@@ -56,21 +56,30 @@ def scenario(tmp_path, line_path):
 
 
 def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
-    scen = scenario(15.0)
+    scen = scenario(60.0)
     out = tmp_path / "out"
     with private_domain() as domain:
         run = _start_run(scen, out, domain, "--step-timeout", "2.0")
         try:
             _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
-            pattern = f"__ns:=/follower_2 -p scenario:={scen}"
-            victim = _pids(pattern)
-            assert len(victim) == 1
+            victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
+            simulator = _pids(f"lib/usv_sim/simulator .*scenario:={scen}")
+            assert len(victim) == 1 and len(simulator) == 1
             os.kill(victim[0], signal.SIGKILL)
             _wait_log(out / "logs" / "simulator.log", "marked degraded")
+            # Hold the simulator while the replacement starts, so that the run cannot end
+            # before it is up: the race is the machine's load, not what is under test.
+            os.kill(simulator[0], signal.SIGSTOP)
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-            restarted = subprocess.Popen([str(FOLLOWER), "--executor", "events", "--ros-args", "-r", "__ns:=/follower_2",
-                                          "-p", f"scenario:={scen}", "-p", "use_sim_time:=true"], env=env,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            restart_log = out / "logs" / "follower_2.restarted.log"
+            with restart_log.open("w") as log:
+                restarted = subprocess.Popen([str(FOLLOWER), "--executor", "events", "--ros-args", "-r", "__ns:=/follower_2",
+                                              "-p", f"scenario:={scen}", "-p", "use_sim_time:=true"], env=env,
+                                             stdout=log, stderr=subprocess.STDOUT)
+            try:
+                _wait_log(restart_log, "follower 'follower_2'")
+            finally:
+                os.kill(simulator[0], signal.SIGCONT)
             stdout, stderr = run.communicate(timeout=240)
         finally:
             os.killpg(run.pid, signal.SIGINT) if run.poll() is None else None
@@ -81,7 +90,7 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
     m = json.loads((out / "metrics.json").read_text())        # ... and the run still finished and reported
     missed = m["missed_steps"]
     assert missed["leader"] == 0 and missed["follower_1"] == 0
-    assert 0 < missed["follower_2"] < 1500
+    assert 0 < missed["follower_2"] < 6000
     assert m["degraded"] == ["follower_2"]
     assert "rejoined: follower_2" in (out / "logs" / "simulator.log").read_text()
     assert read_bag(out / "straight_triangle.mcap").complete
