@@ -2,18 +2,19 @@
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
-#                           [--in-process] [--group-followers] [--no-record]
+#                           [--in-process] [--group-followers] [--no-record] [--split-bag S]
 # Starts the simulator, the leader and one process per follower (--group-followers: all
 # followers in one process, on one executor), with localhost-only discovery and a free
 # ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
-# Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record.
+# Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
+# --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -27,6 +28,7 @@ while [ $# -gt 0 ]; do
     --in-process) inprocess=true; shift ;;
     --no-record) record=false; shift ;;
     --group-followers) group=true; shift ;;
+    --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -42,6 +44,7 @@ as_double() {  # as_double OPTION VALUE: a positive number, written as a ROS dou
 rate=$(as_double --realtime "$rate") || exit 2
 step_timeout=$(as_double --step-timeout "$step_timeout") || exit 2
 startup_timeout=$(as_double --startup-timeout "$startup_timeout") || exit 2
+split=$(as_double --split-bag "$split") || exit 2
 source "$HERE/env.sh"
 scenario="$(realpath -m "$scenario")"
 info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
@@ -107,9 +110,9 @@ lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
 rec_pid="" wait_rec=false
 if $record; then
   bag="$out/$name${lvtd_suffix}.mcap"
-  rm -f "$bag"
+  rm -f "$bag" "${bag%.mcap}"_[0-9]*.mcap
   start recorder "$out/logs/recorder.log" "$bin_recorder" --executor "$executor" --ros-args \
-    -p scenario:="$scenario" -p path:="$bag" "${lvtd_args[@]}"
+    -p scenario:="$scenario" -p path:="$bag" -p max_bag_duration_s:="$split" "${lvtd_args[@]}"
   rec_pid=${pids[-1]}; wait_rec=true
 fi
 while read -r vname role; do
@@ -168,4 +171,5 @@ import json, sys
 from usv_sim.core.metrics import summary_table
 print(summary_table(json.load(open(sys.argv[1]))))
 PY
+[ -n "$rec_pid" ] && ! [[ "$split" =~ ^0*\.?0*$ ]] && bag="${bag%.mcap}_*.mcap (a split bag; read as $bag)"
 echo "[run] wrote $out/metrics.json${rec_pid:+ and $bag}" >&2

@@ -16,7 +16,8 @@ from rosutil import private_domain
 from test_ros_graph import assert_same_metrics
 from usv_formation.analyze import load_run, metrics_of
 from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text
-from usv_formation.bag.reader import BagError, read_bag
+from usv_formation.bag.reader import BagError, bag_pieces, read_bag
+from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.recorder_node import RecorderNode, expected_topics
@@ -53,19 +54,16 @@ def test_schema_text_holds_every_nested_type_once(type_name):
                               "geometry_msgs/msg/Vector3"}
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory, line_path):
+def _record(tmp, line_path, **recorder_params):
     """A 1.5 s run of case 2, all nodes and the recorder in one process."""
-    tmp = tmp_path_factory.mktemp("rec")
     scen = tmp / "short.yaml"
     scen.write_text(f"base: {line_path}\nduration: 1.5\nnoise: {{position: 0.01, sway: 0.002}}\n")
     bag = tmp / "run.mcap"
     recorders = []
 
     def recorder(ctx):
-        r = RecorderNode(context=ctx, parameter_overrides=[Parameter("scenario", value=str(scen)),
-                                                           Parameter("path", value=str(bag)),
-                                                           Parameter("chunk_size", value=4096)])
+        params = {"scenario": str(scen), "path": str(bag), "chunk_size": 4096, **recorder_params}
+        r = RecorderNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
         recorders.append(r)
         return [r]
 
@@ -76,6 +74,17 @@ def recorded(tmp_path_factory, line_path):
     # the recorder finalizes itself once it holds every step; in-process it shares the executor
     assert recorders[0].done_future.done() or recorders[0].finish() is None
     return scen, bag, json.loads((tmp / "metrics.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory, line_path):
+    return _record(tmp_path_factory.mktemp("rec"), line_path)
+
+
+@pytest.fixture(scope="module")
+def recorded_split(tmp_path_factory, line_path):
+    """The same run, its bag split every 0.5 s of sim time."""
+    return _record(tmp_path_factory.mktemp("split"), line_path, max_bag_duration_s=0.5)
 
 
 def test_every_step_is_in_the_bag(recorded):
@@ -124,6 +133,47 @@ def test_independent_decoder_reads_what_was_sent(recorded):
 def test_analyze_gives_the_live_metrics(recorded):
     scen, bag_path, live = recorded
     assert_same_metrics(metrics_of(load_run(bag_path)), live, tol=0.0)
+
+
+def test_split_bag_pieces_are_complete_files_that_join_to_the_whole(recorded, recorded_split):
+    _, whole_path, _ = recorded
+    scen, base, live = recorded_split
+    assert not base.exists()
+    pieces = bag_pieces(base)
+    assert [p.name for p in pieces] == ["run_0.mcap", "run_1.mcap", "run_2.mcap"]   # [0, .5), [.5, 1), [1, 1.5)
+    _, per_step = expected_topics(load_scenario(scen))
+    for i, piece in enumerate(pieces):
+        with open(piece, "rb") as f:              # each piece stands alone: summary, schemas, run info
+            summary = make_reader(f).get_summary()
+        assert summary is not None and summary.statistics.message_count > 0
+        part = read_bag(piece)
+        assert part.complete and "usv_formation" in part.metadata
+        md = part.rosbag2_metadata["rosbag2_bagfile_information"]
+        assert md["relative_file_paths"] == [piece.name]
+        assert md["message_count"] == sum(part.count(t) for t in part.topics)
+        times = [t for topic in per_step for t, _ in part.messages[topic]]
+        assert i * 500_000_000 <= min(times) and max(times) < (i + 1) * 500_000_000
+    joined, whole = read_bag(base), read_bag(whole_path)
+    assert joined.complete and not joined.problems
+    for topic in per_step:                         # the same messages, in the same order, as one file
+        assert joined.messages[topic] == whole.messages[topic], topic
+    assert_same_metrics(metrics_of(load_run(base)), live, tol=0.0)
+
+
+def test_split_writer_starts_each_file_afresh(tmp_path):
+    """Every piece lists only its own chunks: the writer holds one file's index at a time."""
+    w = BagWriter(tmp_path / "b.mcap", chunk_size=1024, max_duration_ns=10**9)
+    w.add_topic("/x", "std_msgs/msg/Float64MultiArray")
+    w.add_run_info({"scenario": "t"})
+    for k in range(3000):                          # 3 s at 1 kHz, 200 bytes each
+        w.write("/x", bytes(200), k * 1_000_000)
+    w.close()
+    assert w.files == [tmp_path / f"b_{i}.mcap" for i in range(3)] and w.topics["/x"].count == 3000
+    for piece in w.files:
+        with open(piece, "rb") as f:
+            summary = make_reader(f).get_summary()
+        assert summary.statistics.message_count == 1000
+        assert len(summary.chunk_indexes) == summary.statistics.chunk_count < 300
 
 
 def test_truncated_bag_is_read_up_to_the_last_chunk(recorded, tmp_path):

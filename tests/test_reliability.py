@@ -116,11 +116,13 @@ def test_second_publisher_on_cmd_wrench_is_reported(tmp_path, line_path):
 
 
 def test_soak_script_checks_the_bag_and_reports_memory(repo, tmp_path):
-    r = subprocess.run([str(repo / "scripts" / "soak.sh"), "--sim-seconds", "40", "--out", str(tmp_path / "soak")],
+    r = subprocess.run([str(repo / "scripts" / "soak.sh"), "--sim-seconds", "40", "--split-bag", "15",
+                        "--out", str(tmp_path / "soak")],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     report = json.loads((tmp_path / "soak" / "soak.json").read_text())
     assert report["steps"] == 4000 and report["per_step_topics_complete"] and report["log_time_went_backwards"] == 0
     assert {"simulator", "leader", "follower_1", "follower_2", "recorder"} <= set(report["rss_kb"])
-    assert report["bag_chunks"] >= 1 and report["chunk_index_mb"] > 0
+    assert report["bag_files"] == 3 and not report["bag_files_unfinished"]      # [0, 15), [15, 30), [30, 40)
+    assert report["bag_chunks"] >= 3 and 0 < report["chunk_index_mb_largest_file"] < report["chunk_index_mb_all_files"]
     assert "growth after warm-up" in r.stdout

@@ -44,6 +44,8 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
 @pytest.mark.parametrize("args, expect", [
     (["--frobnicate"], "unknown option"),
     ([], "no scenario file"),
+    (["scenarios/straight_triangle.yaml", "--split-bag", "ten"], "--split-bag must be a positive number, got 'ten'"),
+    (["scenarios/straight_triangle.yaml", "--split-bag"], "[--split-bag S]"),   # the usage text
 ])
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)

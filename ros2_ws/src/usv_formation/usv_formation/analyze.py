@@ -10,6 +10,8 @@ Reads a recorded run without a live ROS graph and
     surge force and yaw moment (Fig. 5/10) and, with --compare, the position error
     of the two runs (Fig. 6/11; e.g. with and without LVTD).
 A truncated or damaged bag is analyzed as far as it can be read, with a warning.
+A split bag (`run_scenario.sh --split-bag`) is given by the name it was recorded as,
+DIR/<scenario>.mcap; its pieces <scenario>_0.mcap, _1.mcap ... are read in order.
 Exit: 0 done, 2 not a readable bag, 4 analyzed with parts missing.
 """
 from __future__ import annotations

@@ -1,9 +1,11 @@
-"""`soak [--sim-seconds S] [--out DIR]`: a long lock-step run, its memory and its bag.
+"""`soak [--sim-seconds S] [--split-bag S] [--out DIR]`: a long lock-step run, its memory and its bag.
 
 Runs scripts/run_scenario.sh on case 1 stretched to S seconds of simulated time
-(recorded), samples the resident memory (RSS) of every node process every 10 s,
-then streams the bag once to check that it is complete, that every per-step
-topic has one message per step and that log times never go backwards.  Prints
+(recorded; the bag split every --split-bag sim seconds, default 900, 0 for one
+file), samples the resident memory (RSS) of every node process every 10 s,
+then streams the bag once, piece after piece, to check that every piece is
+complete, that every per-step topic has one message per step in all and that log
+times never go backwards, within or across pieces.  Prints
 per process the RSS 20 s after start-up, at the end of a warm-up (the first tenth
 of the run, at most 10 min of wall time), at the end, and the growth per simulated
 hour after the warm-up (lock-step runs at a steady rate, so wall time maps to
@@ -21,6 +23,8 @@ import tracemalloc
 from pathlib import Path
 
 from mcap.reader import make_reader
+
+from .bag.reader import bag_pieces
 
 
 def rss_kb(pid: int) -> int | None:
@@ -60,6 +64,8 @@ def node_pids(scenario: Path) -> dict[str, int]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="soak", description=__doc__.split("\n")[0])
     ap.add_argument("--sim-seconds", type=float, default=7200.0)
+    ap.add_argument("--split-bag", type=float, default=900.0,
+                    help="split the bag every this many sim seconds (0: one file)")
     ap.add_argument("--out", default="runs/soak")
     ap.add_argument("--repo", default=".")
     args = ap.parse_args(argv)
@@ -69,7 +75,8 @@ def main(argv=None) -> int:
     scen.write_text(f"base: {repo / 'scenarios' / 'circle_parallel.yaml'}\nname: soak\nduration: {args.sim_seconds}\n")
     # the run's output goes to a file: a pipe nobody reads fills up in an hour and stalls the run
     run_log = open(out / "run.log", "w")
-    run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(scen), "--out", str(out / "run")],
+    run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(scen), "--out", str(out / "run"),
+                            "--split-bag", f"{args.split_bag:g}"],
                            stdout=run_log, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[tuple[float, int]]] = {}
     t0 = time.monotonic()
@@ -90,32 +97,49 @@ def main(argv=None) -> int:
         return 1
     info = json.loads((out / "run" / "run_info.json").read_text())
     steps = info["steps"]
-    bag = out / "run" / "soak.mcap"
+    pieces = bag_pieces(out / "run" / "soak.mcap")
     counts: dict[str, int] = {}
     last: dict[str, int] = {}
     backwards = 0
-    with open(bag, "rb") as f:
-        reader = make_reader(f)
-        for _, channel, message in reader.iter_messages(log_time_order=False):
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if message.log_time < last.get(channel.topic, -1):
-                backwards += 1
-            last[channel.topic] = message.log_time
+    unfinished = []
+    index_bytes = []                       # per piece: what its writer held as chunk index
+    chunks = 0
+    for piece in pieces:
+        with open(piece, "rb") as f:
+            reader = make_reader(f)
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                if message.log_time < last.get(channel.topic, -1):
+                    backwards += 1
+                last[channel.topic] = message.log_time
+        try:
+            n, held = chunk_index_memory(piece)
+        except Exception as exc:            # no summary: the piece was not finalized
+            unfinished.append(f"{piece.name}: {type(exc).__name__}: {exc}")
+            continue
+        chunks += n
+        index_bytes.append(held)
     per_step = {t: c for t, c in counts.items() if t.endswith(("/odom", "/ground_truth", "/cmd_wrench", "/desired_pose",
                                                                 "/applied_wrench", "/formation_state"))}
     short = {t: c for t, c in per_step.items() if c != steps}
+    size = sum(p.stat().st_size for p in pieces)
+    ok = bool(pieces) and not short and backwards == 0 and not unfinished
     report = {"sim_seconds": info["sim_time_s"], "wall_seconds": info["wall_time_s"],
-              "real_time_factor": info["real_time_factor"], "steps": steps,
-              "bag_bytes": bag.stat().st_size, "bag_messages": sum(counts.values()),
+              "real_time_factor": info["real_time_factor"], "steps": steps, "split_bag_s": args.split_bag,
+              "bag_files": len(pieces), "bag_files_unfinished": unfinished,
+              "bag_bytes": size, "bag_messages": sum(counts.values()),
               "per_step_topics_complete": not short, "topics_short": short,
               "log_time_went_backwards": backwards, "rss_kb": {}}
     print(f"{info['sim_time_s']:g} s simulated in {info['wall_time_s']:.0f} s wall "
-          f"({info['real_time_factor']:.1f}x); bag {bag.stat().st_size / 1e6:.0f} MB, {sum(counts.values())} messages; "
-          f"per-step topics complete: {not short}; log time backwards: {backwards}")
-    chunks, index_bytes = chunk_index_memory(bag)
-    report["bag_chunks"], report["chunk_index_mb"] = chunks, round(index_bytes / 2**20, 2)
-    print(f"bag chunks: {chunks}; their index in memory (what an MCAP writer keeps until it writes the "
-          f"summary): {index_bytes / 2**20:.1f} MB, {index_bytes / max(chunks, 1):.0f} bytes per chunk")
+          f"({info['real_time_factor']:.1f}x); bag {size / 1e6:.0f} MB in {len(pieces)} file(s), "
+          f"{sum(counts.values())} messages; per-step topics complete: {not short}; "
+          f"log time backwards: {backwards}; files without a summary: {len(unfinished)}")
+    report["bag_chunks"] = chunks
+    report["chunk_index_mb_largest_file"] = round(max(index_bytes, default=0) / 2**20, 2)
+    report["chunk_index_mb_all_files"] = round(sum(index_bytes) / 2**20, 2)
+    print(f"bag chunks: {chunks}; their index in memory (what an MCAP writer keeps until it writes a file's "
+          f"summary): {max(index_bytes, default=0) / 2**20:.1f} MB for the largest file, "
+          f"{sum(index_bytes) / 2**20:.1f} MB for all, {sum(index_bytes) / max(chunks, 1):.0f} bytes per chunk")
     print(f"{'process':<12}{'RSS 20 s [MB]':>15}{'after warm-up':>15}{'end [MB]':>10}"
           f"{'growth after warm-up [MB per sim hour]':>40}")
     for name, s in sorted(samples.items()):
@@ -130,7 +154,7 @@ def main(argv=None) -> int:
                                   "growth_mb_per_sim_hour_after_warm_up": round(growth, 3)}
         print(f"{name:<12}{first[1] / 1024:>15.1f}{warm[1] / 1024:>15.1f}{end[1] / 1024:>10.1f}{growth:>40.2f}")
     (out / "soak.json").write_text(json.dumps(report, indent=2) + "\n")
-    return 0 if not short and backwards == 0 else 1
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

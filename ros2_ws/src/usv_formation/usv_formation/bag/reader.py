@@ -5,6 +5,10 @@ decode.  A chunk that fails its CRC or decompression is skipped and reported; a
 file cut short (a recorder killed with SIGKILL) is read up to the last complete
 chunk.  `BagContents.problems` says what could not be read; `complete` is True
 only for a file with its footer and no problem.
+
+A split bag (recorded with `max_bag_duration_s`) is read from the name it was
+recorded as, `<stem>.mcap`: bag_pieces() finds `<stem>_0.mcap`, `<stem>_1.mcap`, ...
+and read_bag() joins them in order (complete only if every piece is).
 """
 from __future__ import annotations
 
@@ -56,8 +60,42 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-def read_bag(path: str | Path) -> BagContents:
+def bag_pieces(path: str | Path) -> list[Path]:
+    """The files of the bag recorded as `path`: [path] if it exists, else the pieces
+    <stem>_0.mcap, <stem>_1.mcap, ... of a split bag, in order (a gap ends the list)."""
     path = Path(path)
+    if path.exists():
+        return [path]
+    pieces = []
+    while (p := path.with_name(f"{path.stem}_{len(pieces)}{path.suffix}")).exists():
+        pieces.append(p)
+    return pieces
+
+
+def read_bag(path: str | Path) -> BagContents:
+    """Read the bag recorded as `path`: one file, or every piece of a split bag."""
+    path = Path(path)
+    pieces = bag_pieces(path)
+    if len(pieces) <= 1:
+        return _read_file(pieces[0] if pieces else path)
+    out = BagContents(path, complete=True)
+    for piece in pieces:
+        part = _read_file(piece)
+        out.topics.update(part.topics)
+        out.schemas.update(part.schemas)
+        out.channel_metadata.update(part.channel_metadata)
+        for name, record in part.metadata.items():
+            out.metadata.setdefault(name, record)        # run info: the same in every piece
+        for topic, messages in part.messages.items():
+            out.messages.setdefault(topic, []).extend(messages)
+        out.profile = out.profile or part.profile
+        out.complete = out.complete and part.complete
+        out.problems += [f"{piece.name}: {p}" for p in part.problems]
+    out.metadata.pop("rosbag2", None)       # each piece's describes that piece only
+    return out
+
+
+def _read_file(path: Path) -> BagContents:
     try:
         f = open(path, "rb")
     except OSError as exc:

@@ -12,6 +12,13 @@ Layout, as rosbag2_storage_mcap writes it:
 
 The file is opened unbuffered, so every finished chunk is on disk: after a crash
 everything but the chunk being filled can be read back (reader.read_bag).
+
+Split bags (`max_duration_ns` > 0, rosbag2's `--max-bag-duration`): the recording is
+`<stem>_0.mcap`, `<stem>_1.mcap`, ... next to `path`, each a complete file with its
+own schemas, channels, run info and summary, at most `max_duration_ns` of log time
+long.  A writer holds the chunk index of the file it is writing until it writes that
+file's summary; splitting releases it at every split, so a long recording's memory
+stays flat.  reader.bag_pieces(path) finds the pieces again from `path`.
 """
 from __future__ import annotations
 
@@ -72,42 +79,71 @@ class _WriteThrough:
 class _Topic:
     name: str
     type: str
-    channel_id: int
     qos: str
-    count: int = 0
+    count: int = 0               # messages written, in all pieces
     sequence: int = 0
+
+
+def piece_path(path: Path, index: int) -> Path:
+    """The index-th file of a split bag recorded as `path`: <stem>_<index>.mcap."""
+    return path.with_name(f"{path.stem}_{index}{path.suffix}")
 
 
 @dataclass
 class BagWriter:
     path: Path
     chunk_size: int = 768 * 1024
+    max_duration_ns: int = 0      # 0: one file at `path`; > 0: split bag, see the module text
     topics: dict[str, _Topic] = field(default_factory=dict)
 
     def __post_init__(self):
         self.path = Path(self.path)
-        self._file = _WriteThrough(self.path)
-        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile="ros2", library="usv-formation recorder")
-        self._schemas: dict[str, int] = {}
+        self.files: list[Path] = []          # the files written so far, the open one last
+        self._run_info: tuple[dict, str | None] | None = None
         self.first_time: int | None = None
         self.last_time = 0
         self.closed = False
+        self._open_piece()
+
+    def _open_piece(self) -> None:
+        path = piece_path(self.path, len(self.files)) if self.max_duration_ns > 0 else self.path
+        self.files.append(path)
+        self._file = _WriteThrough(path)
+        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="ros2", library="usv-formation recorder")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._piece_counts: dict[str, int] = {}
+        self._piece_first: int | None = None
+        self._piece_last = 0
+        for t in self.topics.values():
+            self._register(t)
+        if self._run_info is not None:
+            self._write_run_info(*self._run_info)
+
+    def _register(self, t: _Topic) -> None:
+        if t.type not in self._schemas:
+            self._schemas[t.type] = self._writer.register_schema(
+                name=t.type, encoding="ros2msg", data=full_definition(t.type).encode())
+        self._channels[t.name] = self._writer.register_channel(
+            topic=t.name, message_encoding="cdr", schema_id=self._schemas[t.type],
+            metadata={"offered_qos_profiles": t.qos, "topic_type_hash": ""})
+        self._piece_counts[t.name] = 0
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict] | None = None) -> None:
         if topic in self.topics:
             return
-        type_name = normalize(type_name)
-        if type_name not in self._schemas:
-            self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding="ros2msg", data=full_definition(type_name).encode())
-        qos = qos_yaml(qos_profiles or [{}])
-        cid = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-                                            metadata={"offered_qos_profiles": qos, "topic_type_hash": ""})
-        self.topics[topic] = _Topic(topic, type_name, cid, qos)
+        t = _Topic(topic, normalize(type_name), qos_yaml(qos_profiles or [{}]))
+        self.topics[topic] = t
+        self._register(t)
 
     def add_run_info(self, info: dict, scenario_file: str | None = None) -> None:
-        """Metadata record `usv_formation` (JSON values) and the scenario file as an attachment."""
+        """Metadata record `usv_formation` (JSON values) and the scenario file as an attachment
+        (in every piece of a split bag)."""
+        self._run_info = (info, scenario_file)
+        self._write_run_info(info, scenario_file)
+
+    def _write_run_info(self, info: dict, scenario_file: str | None) -> None:
         self._writer.add_metadata("usv_formation", {k: json.dumps(v) for k, v in info.items()})
         if scenario_file:
             data = Path(scenario_file).read_bytes()
@@ -115,20 +151,30 @@ class BagWriter:
                                         media_type="application/yaml", data=data)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        if (self.max_duration_ns > 0 and self._piece_first is not None
+                and log_time_ns - self._piece_first >= self.max_duration_ns):
+            self._close_piece()
+            self._open_piece()
         t = self.topics[topic]
-        self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
+        self._writer.add_message(channel_id=self._channels[topic], log_time=log_time_ns, data=data,
                                  publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
                                  sequence=t.sequence)
         t.sequence += 1
         t.count += 1
+        self._piece_counts[topic] += 1
+        if self._piece_first is None or log_time_ns < self._piece_first:
+            self._piece_first = log_time_ns
+        self._piece_last = max(self._piece_last, log_time_ns)
         if self.first_time is None or log_time_ns < self.first_time:
             self.first_time = log_time_ns
         self.last_time = max(self.last_time, log_time_ns)
 
     def bag_metadata(self) -> dict:
-        start = self.first_time or 0
-        duration = max(self.last_time - start, 0)
-        count = sum(t.count for t in self.topics.values())
+        """rosbag2's BagMetadata of the file being written."""
+        start = self._piece_first or 0
+        duration = max(self._piece_last - start, 0)
+        count = sum(self._piece_counts.values())
+        name = self.files[-1].name
         return {"rosbag2_bagfile_information": {
             "version": 9, "storage_identifier": "mcap",
             "duration": {"nanoseconds": duration}, "starting_time": {"nanoseconds_since_epoch": start},
@@ -136,20 +182,23 @@ class BagWriter:
             "topics_with_message_count": [
                 {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
                                     "offered_qos_profiles": t.qos, "type_description_hash": ""},
-                 "message_count": t.count} for t in self.topics.values()],
+                 "message_count": self._piece_counts[t.name]} for t in self.topics.values()],
             "compression_format": "", "compression_mode": "",
-            "relative_file_paths": [self.path.name],
-            "files": [{"path": self.path.name, "starting_time": {"nanoseconds_since_epoch": start},
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration}, "message_count": count}],
             "custom_data": {"recorded_by": "usv-formation", "recorded_at_unix_s": str(int(time.time()))},
             "ros_distro": "jazzy"}}
 
-    def close(self) -> None:
-        """Write the rosbag2 metadata record, the summary and the footer."""
-        if self.closed:
-            return
+    def _close_piece(self) -> None:
+        """Write the rosbag2 metadata record, the summary and the footer of the open file."""
         self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self.bag_metadata(),
                                                                                     sort_keys=False)})
         self._writer.finish()
         self._file.close()
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self._close_piece()
         self.closed = True

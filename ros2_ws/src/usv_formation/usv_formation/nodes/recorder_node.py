@@ -1,4 +1,9 @@
-"""The recorder node: every topic of a run into one rosbag2-compatible MCAP file.
+"""The recorder node: every topic of a run into a rosbag2-compatible MCAP file.
+
+With `max_bag_duration_s` > 0 the bag is split, as rosbag2's `--max-bag-duration`
+does: `<stem>_0.mcap`, `<stem>_1.mcap`, ... each at most that long in simulation
+time and each complete on its own (see bag.writer).  Long recordings need it for
+flat memory: a writer holds the open file's chunk index until it closes that file.
 
 It subscribes to the serialized messages (no deserialization) of every topic the
 scenario's graph uses, plus any other topic it discovers, and writes them with
@@ -85,6 +90,8 @@ class RecorderNode(Node):
         out = p.declare("path", "", "output .mcap file (required)")
         chunk = p.declare("chunk_size", 768 * 1024, "MCAP chunk size [bytes] (rosbag2's default): a crash loses at most one chunk",
                           1024, 1 << 30)
+        split = p.declare("max_bag_duration_s", 0.0, "split the bag into files of at most this much "
+                          "simulation time each (0: one file)", 0.0, 1e9)
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
         if not path or not out:
@@ -93,7 +100,7 @@ class RecorderNode(Node):
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "label stored in the bag: did the controllers use the LVTD")
         p.check_overrides()
         self.topics, self.per_step = expected_topics(self.scenario)
-        self.writer = BagWriter(out, chunk_size=chunk)
+        self.writer = BagWriter(out, chunk_size=chunk, max_duration_ns=int(round(split * 1e9)))
         # what the analyzer needs to recompute metrics.json, and the scenario file itself
         s = self.scenario
         self.writer.add_run_info({"scenario": s.name, "lvtd": self.lvtd, "control_period_s": s.control_period,
@@ -187,7 +194,9 @@ class RecorderNode(Node):
         if not self.done_future.done():
             self.writer.close()
             n = sum(t.count for t in self.writer.topics.values())
-            self.get_logger().info(f"wrote {n} messages on {len(self.writer.topics)} topics to {self.writer.path}")
+            files = self.writer.files
+            where = files[0] if len(files) == 1 else f"{len(files)} files {files[0].name} ... {files[-1].name}"
+            self.get_logger().info(f"wrote {n} messages on {len(self.writer.topics)} topics to {where}")
             self.done_future.set_result(True)
 
 
