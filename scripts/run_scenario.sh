@@ -2,19 +2,21 @@
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
-#                           [--in-process] [--group-followers] [--no-record] [--split-bag S]
-# Starts the simulator, the leader and one process per follower (--group-followers: all
-# followers in one process, on one executor), with localhost-only discovery and a free
-# ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
+#                           [--in-process] [--group-followers] [--fleet] [--no-record] [--split-bag S]
+# Starts the simulator, the leader and one process per follower, with localhost-only
+# discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
+# every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
+# --group-followers: all followers in one process, on one executor. --fleet: one fleet node
+# steers them all over /fleet/odom and /fleet/cmd, one message each way per step (--no-record).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -28,6 +30,7 @@ while [ $# -gt 0 ]; do
     --in-process) inprocess=true; shift ;;
     --no-record) record=false; shift ;;
     --group-followers) group=true; shift ;;
+    --fleet) fleet=true; shift ;;
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
@@ -36,6 +39,10 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
+if $fleet; then
+  $group && { echo "error: --fleet and --group-followers: choose one" >&2; exit 2; }
+  $record && ! $inprocess && { echo "error: --fleet runs are not recorded (the fleet node has no per-vessel topics to record): add --no-record" >&2; exit 2; }
+fi
 
 as_double() {  # as_double OPTION VALUE: a positive number, written as a ROS double ("2" -> "2.0")
   [[ "$2" =~ ^[0-9]*\.?[0-9]+$ ]] || { echo "error: $1 must be a positive number, got '$2'" >&2; exit 2; }
@@ -74,8 +81,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 if $inprocess; then
   $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
   inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
+  inproc_fleet=(); $fleet && inproc_fleet=(--fleet)
   echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
-  exec python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor"
+  exec python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
 fi
 
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
@@ -83,6 +91,7 @@ bin_leader="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/leader"
 bin_follower="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/follower"
 bin_followers="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/followers"
 bin_recorder="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/recorder"
+bin_fleet="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/fleet"
 pids=() names=()
 interrupted=false
 cleanup() {
@@ -119,11 +128,15 @@ while read -r vname role; do
   case "$role" in
     leader) start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
-    follower) $group && continue
+    follower) { $group || $fleet; } && continue
               start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
   esac
 done < <(echo "$info" | tail -n +2)
+if $fleet; then
+  start fleet "$out/logs/fleet.log" "$bin_fleet" --executor "$executor" --ros-args \
+    -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
+fi
 if $group; then
   start followers "$out/logs/followers.log" "$bin_followers" --executor "$executor" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true

@@ -82,18 +82,48 @@ def test_twenty_follower_v_in_one_process_converges_and_is_recorded(repo, tmp_pa
     assert_same_metrics(json.loads((tmp_path / "an" / "metrics.json").read_text()), ros, tol=0.0)
 
 
+@pytest.mark.parametrize("exe", ["followers", "fleet"])
 @pytest.mark.parametrize("extra, expect", [
     (["--vessels", "follower_1,nobody"], "--vessels nobody: not a follower"),
     (["--vessels", "leader"], "--vessels leader: not a follower"),
 ])
-def test_followers_group_refuses_unknown_vessels(repo, line_path, extra, expect):
-    exe = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "followers"
-    r = subprocess.run([str(exe), *extra, "--ros-args", "-p", f"scenario:={line_path}"],
+def test_followers_group_refuses_unknown_vessels(repo, line_path, exe, extra, expect):
+    path = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / exe
+    r = subprocess.run([str(path), *extra, "--ros-args", "-p", f"scenario:={line_path}"],
                        capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and f"{exe}: {expect}" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_followers_group_needs_a_scenario(repo):
-    exe = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "followers"
-    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2 and "parameter 'scenario' is required" in r.stderr
+@pytest.mark.parametrize("exe", ["followers", "fleet"])
+def test_followers_group_needs_a_scenario(repo, exe):
+    path = repo / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / exe
+    r = subprocess.run([str(path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and f"{exe}: parameter 'scenario' is required" in r.stderr
+
+
+def test_fleet_run_through_the_script_equals_headless(repo, tmp_path):
+    """Ten followers abreast, steered by one fleet node: the headless numbers, bit for bit."""
+    from usv_formation.generate import generate
+    import yaml
+    data = generate(repo / "scenarios" / "straight_triangle.yaml", 10, "line", 3.0)
+    data["duration"] = 4.0
+    p = tmp_path / "line10.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    r = _run(repo, p, "--fleet", "--no-record", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert all(v == 0 for v in ros["missed_steps"].values())
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
+    logs = tmp_path / "out" / "logs"
+    assert (logs / "fleet.log").exists() and not (logs / "follower_1.log").exists()
+    assert "steered by a fleet node: follower_1" in (logs / "simulator.log").read_text()
+    assert not _no_orphans()
+
+
+@pytest.mark.parametrize("args, expect", [
+    (["--fleet"], "--fleet runs are not recorded"),
+    (["--fleet", "--no-record", "--group-followers"], "--fleet and --group-followers: choose one"),
+])
+def test_fleet_needs_an_unrecorded_run(repo, args, expect):
+    r = _run(repo, "scenarios/straight_triangle.yaml", *args)
+    assert r.returncode == 2 and expect in r.stderr

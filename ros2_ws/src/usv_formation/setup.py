@@ -22,6 +22,7 @@ setup(
             "leader = usv_formation.nodes.leader_node:main",
             "follower = usv_formation.nodes.follower_node:main",
             "followers = usv_formation.nodes.follower_node:main_group",
+            "fleet = usv_formation.nodes.fleet_node:main",
             "recorder = usv_formation.nodes.recorder_node:main",
             "replay = usv_formation.nodes.replay_node:main",
         ],

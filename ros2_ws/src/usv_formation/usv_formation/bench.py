@@ -9,6 +9,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                resident memory per process (followers_N_rss_mb)
   followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
                                with its memory (followers_N_grouped_rss_mb)
+  followers_N_fleet_rtf        the same with one fleet node steering every follower (--fleet),
+                               with its memory (followers_N_fleet_rss_mb)
+  lockstep_multiprocess_fleet_rtf  case 2, not recorded, through a fleet node
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -31,6 +34,9 @@ from .inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
 FOLLOWERS = (2, 5, 10, 20, 50)
+# how the followers run: (key infix, label, run_scenario.sh flags)
+WAYS = (("", "one process each", {}), ("_grouped", "in one process", {"group": True}),
+        ("_fleet", "one fleet node", {"fleet": True}))
 
 
 def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
@@ -56,12 +62,12 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
-                     rss: dict | None = None, tag="", group=False) -> float:
+                     rss: dict | None = None, tag="", group=False, fleet=False) -> float:
     """Real-time factor of one run_scenario.sh run; with `rss`, fills it with mean RSS [MB] per node."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else [])
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + (["--fleet"] if fleet else [])
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -129,21 +135,21 @@ def main(argv: list[str] | None = None) -> int:
         norec = multiprocess_rtf(repo, short, tmp, record=False, tag="_norec")
         res["lockstep_multiprocess_recorded_rtf"], res["lockstep_multiprocess_unrecorded_rtf"] = rec, norec
         res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
+        res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
+                                                                  fleet=True)
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
-            print(f"  {n} followers ({dur:g} s) ...", file=sys.stderr, flush=True)
-            rss: dict = {}
-            res[f"followers_{n}_rtf"] = multiprocess_rtf(repo, followers_scenario(repo, n, dur, tmp), tmp,
-                                                         record=False, rss=rss, tag=f"_f{n}")
-            res[f"followers_{n}_rss_mb"] = {"simulator": rss.get("simulator"), "leader": rss.get("leader"),
-                                            "follower_mean": (sum(v for k, v in rss.items() if k.startswith("follower_"))
-                                                              / max(1, sum(1 for k in rss if k.startswith("follower_"))))}
-            print(f"  {n} followers in one process ({dur:g} s) ...", file=sys.stderr, flush=True)
-            rss = {}
-            res[f"followers_{n}_grouped_rtf"] = multiprocess_rtf(repo, followers_scenario(repo, n, dur, tmp), tmp,
-                                                                 record=False, rss=rss, tag=f"_g{n}", group=True)
-            res[f"followers_{n}_grouped_rss_mb"] = {"simulator": rss.get("simulator"), "leader": rss.get("leader"),
-                                                    "followers": rss.get("followers")}
+            scen = followers_scenario(repo, n, dur, tmp)
+            for way, label, flags in WAYS:
+                print(f"  {n} followers, {label} ({dur:g} s) ...", file=sys.stderr, flush=True)
+                rss: dict = {}
+                res[f"followers_{n}{way}_rtf"] = multiprocess_rtf(repo, scen, tmp, record=False, rss=rss,
+                                                                  tag=f"_f{n}{way}", **flags)
+                per_follower = [v for k, v in rss.items() if k.startswith("follower_")]
+                res[f"followers_{n}{way}_rss_mb"] = {
+                    "simulator": rss.get("simulator"), "leader": rss.get("leader"),
+                    "followers": rss.get("followers"), "fleet": rss.get("fleet"),
+                    "follower_mean": sum(per_follower) / len(per_follower) if per_follower else None}
         mc_dur = duration if args.quick else 200.0
         print(f"  Monte Carlo, 1000 runs of {mc_dur:g} s ...", file=sys.stderr, flush=True)
         res["montecarlo_1000_runs_s"] = montecarlo_seconds(repo, 1000, mc_dur, tmp)
@@ -166,16 +172,19 @@ def main(argv: list[str] | None = None) -> int:
           f"{res['lockstep_inprocess_rtf']:.1f}, lockstep_multiprocess_rtf {res['lockstep_multiprocess_rtf']:.1f}")
     print(f"\nrecording: {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
           f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
-          f"{res['recorder_overhead_pct']:.0f} %")
-    print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^36}")
+          f"{res['recorder_overhead_pct']:.0f} %; through a fleet node, not recorded, "
+          f"{res['lockstep_multiprocess_fleet_rtf']:.1f}x")
+    print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^33}"
+          f"{'one fleet node':^26}")
     print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"
-          f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}")
+          f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}{'RTF':>9}{'RSS sim':>9}{'RSS fleet':>11}")
     fmt = lambda x: "n/a" if x is None else f"{x:.0f}"  # noqa: E731
     for n in FOLLOWERS:
-        r, g = res[f"followers_{n}_rss_mb"], res[f"followers_{n}_grouped_rss_mb"]
+        r, g, fl = res[f"followers_{n}_rss_mb"], res[f"followers_{n}_grouped_rss_mb"], res[f"followers_{n}_fleet_rss_mb"]
         print(f"{n:>10}{res[f'followers_{n}_rtf']:>8.2f}x{fmt(r['simulator']):>14}{fmt(r['leader']):>12}"
               f"{fmt(r['follower_mean']):>13}{res[f'followers_{n}_grouped_rtf']:>8.2f}x{fmt(g['simulator']):>9}"
-              f"{fmt(g['followers']):>15}")
+              f"{fmt(g['followers']):>15}{res[f'followers_{n}_fleet_rtf']:>8.2f}x{fmt(fl['simulator']):>9}"
+              f"{fmt(fl['fleet']):>11}")
     print(f"\nmontecarlo_1000_runs_s {res['montecarlo_1000_runs_s']:.1f} "
           f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)")
     if args.json:

@@ -1,6 +1,6 @@
 """The whole ROS 2 graph in one process: simulator, leader and followers on one executor.
 
-`python -m usv_formation.inprocess SCENARIO.yaml [--no-lvtd] [--out DIR] [--executor events|single]`
+`python -m usv_formation.inprocess SCENARIO.yaml [--no-lvtd] [--out DIR] [--executor events|single] [--fleet]`
 is what `scripts/run_scenario.sh --in-process` runs.  The nodes are the same classes
 the multi-process run starts, with their own rclpy Context, so tests and benchmarks
 can run several graphs side by side (each on its own ROS_DOMAIN_ID).
@@ -23,6 +23,7 @@ from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.nodes.common import NodeSetupError, make_executor, spin_until_done
 from usv_sim.nodes.simulator_node import SimulatorNode
 
+from .nodes.fleet_node import FleetNode
 from .nodes.follower_node import FollowerGroup
 from .nodes.leader_node import LeaderNode
 
@@ -33,11 +34,12 @@ def _params(d: dict) -> list[Parameter]:
 
 def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | None = None,
               executor: str = "events", followers: list[str] | None = None,
-              sim_params: dict | None = None, extra_nodes=None) -> int:
+              sim_params: dict | None = None, extra_nodes=None, fleet: bool = False) -> int:
     """Run the graph to the end; returns the simulator's exit code.
 
-    `followers` limits which follower nodes start (default: all), `sim_params` adds
-    simulator parameters, `extra_nodes(context)` may return more nodes (a recorder).
+    `followers` limits which followers run (default: all), `fleet` steers them with
+    one fleet node instead of one follower node each, `sim_params` adds simulator
+    parameters, `extra_nodes(context)` may return more nodes (a recorder).
     """
     scenario = load_scenario(scenario_path)
     names = [v.name for v in scenario.followers] if followers is None else followers
@@ -54,8 +56,11 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
         ex = make_executor(executor, ctx)
         nodes.append(SimulatorNode(context=ctx, parameter_overrides=_params(sim)))
         nodes.append(LeaderNode(context=ctx, namespace=f"/{scenario.leader.name}", parameter_overrides=_params(ctl)))
-        if names:   # one leader-state subscription for all of them
+        if names and fleet:
+            nodes.append(FleetNode(names, context=ctx, parameter_overrides=_params(ctl)))
+        elif names:   # one leader-state subscription for all of them
             nodes += FollowerGroup(names, context=ctx, parameter_overrides=_params(ctl)).nodes
+        graph = len(nodes)
         if extra_nodes is not None:
             nodes += list(extra_nodes(ctx))
         for n in nodes:
@@ -63,7 +68,7 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
         spin_until_done(ex, nodes[0].done_future, context=ctx)
         # extra nodes that finish by themselves (a recorder draining its queue) get 10 s more
         deadline = time.monotonic() + 10.0
-        for n in nodes[len(names) + 2:]:
+        for n in nodes[graph:]:
             fut = getattr(n, "done_future", None)
             while fut is not None and not fut.done() and ctx.ok() and time.monotonic() < deadline:
                 ex.spin_until_future_complete(fut, timeout_sec=0.25)
@@ -82,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-lvtd", dest="lvtd", action="store_false", default=None)
     ap.add_argument("--out", default=None)
     ap.add_argument("--executor", default="events", choices=("events", "single"))
+    ap.add_argument("--fleet", action="store_true", help="one fleet node steers every follower")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -93,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     domain = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     try:
-        code = run_graph(args.scenario, domain, out / "metrics.json", args.lvtd, args.executor)
+        code = run_graph(args.scenario, domain, out / "metrics.json", args.lvtd, args.executor, fleet=args.fleet)
     except (NodeSetupError, ScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

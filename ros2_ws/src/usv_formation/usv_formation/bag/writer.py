@@ -15,8 +15,10 @@ everything but the chunk being filled can be read back (reader.read_bag).
 
 Split bags (`max_duration_ns` > 0, rosbag2's `--max-bag-duration`): the recording is
 `<stem>_0.mcap`, `<stem>_1.mcap`, ... next to `path`, each a complete file with its
-own schemas, channels, run info and summary, at most `max_duration_ns` of log time
-long.  A writer holds the chunk index of the file it is writing until it writes that
+own schemas, channels, run info and summary.  File i is closed when the first
+message at or past t0 + (i + 1) D arrives (t0: the first log time, D:
+`max_duration_ns`); a message stamped earlier that arrives later (from another
+process) goes into the next file, so per topic log times still never go backwards.  A writer holds the chunk index of the file it is writing until it writes that
 file's summary; splitting releases it at every split, so a long recording's memory
 stays flat.  reader.bag_pieces(path) finds the pieces again from `path`.
 """
@@ -102,6 +104,7 @@ class BagWriter:
         self._run_info: tuple[dict, str | None] | None = None
         self.first_time: int | None = None
         self.last_time = 0
+        self._piece_end: int | None = None   # split bags: log time at which the open file is closed
         self.closed = False
         self._open_piece()
 
@@ -151,10 +154,15 @@ class BagWriter:
                                         media_type="application/yaml", data=data)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
-        if (self.max_duration_ns > 0 and self._piece_first is not None
-                and log_time_ns - self._piece_first >= self.max_duration_ns):
-            self._close_piece()
-            self._open_piece()
+        if self.max_duration_ns > 0:
+            if self._piece_end is None:
+                self._piece_end = log_time_ns + self.max_duration_ns
+            elif log_time_ns >= self._piece_end:
+                self._close_piece()
+                self._open_piece()
+                # the boundary past this message (a gap longer than D makes no empty files)
+                periods = (log_time_ns - self.first_time) // self.max_duration_ns + 1
+                self._piece_end = self.first_time + periods * self.max_duration_ns
         t = self.topics[topic]
         self._writer.add_message(channel_id=self._channels[topic], log_time=log_time_ns, data=data,
                                  publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,

@@ -143,7 +143,7 @@ class FollowerGroup:
                 node.take_leader(*parsed)
 
 
-def group_names(scenario, wanted: str) -> list[str]:
+def group_names(scenario, wanted: str, who: str = "followers") -> list[str]:
     """The followers to run: all of the scenario's (wanted == "") or a comma list of them."""
     names = [v.name for v in scenario.followers]
     if not wanted:
@@ -151,18 +151,18 @@ def group_names(scenario, wanted: str) -> list[str]:
     picked = [w.strip() for w in wanted.split(",") if w.strip()]
     unknown = [w for w in picked if w not in names]
     if unknown:
-        raise NodeSetupError(f"followers: --vessels {', '.join(unknown)}: not a follower of "
+        raise NodeSetupError(f"{who}: --vessels {', '.join(unknown)}: not a follower of "
                              f"{scenario.source} (followers: {', '.join(names)})")
     return picked
 
 
-def scenario_argument(argv: list[str]) -> str:
+def scenario_argument(argv: list[str], who: str = "followers") -> str:
     """The value of `-p scenario:=PATH` after --ros-args (the group reads it before any node exists)."""
     args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     for flag, value in zip(args, args[1:]):
         if flag in ("-p", "--param") and value.startswith("scenario:="):
             return value.split(":=", 1)[1]
-    raise NodeSetupError("followers: parameter 'scenario' is required (--ros-args -p scenario:=FILE)")
+    raise NodeSetupError(f"{who}: parameter 'scenario' is required (--ros-args -p scenario:=FILE)")
 
 
 def main(args=None) -> int:

@@ -13,12 +13,20 @@ Topics and their meaning (README.md has the full graph):
                                  world velocity (linear x, y; angular z = r) and world acceleration
                                  (linear x, y; angular z = r') -- what eq. (6) needs, twice differentiated
   <leader>/leader_pose           geometry_msgs/PoseStamped  the leader's pose, for tools
+The fleet interface (`followers --fleet`: many followers in one node, one message
+each way per step instead of one per vessel; see fleet_states / fleet_commands):
+  /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
+  /fleet/cmd                     std_msgs/Float64MultiArray [k, then index tau_u tau_r x_d y_d per vessel]
+  /fleet/members                 std_msgs/Int32MultiArray   (latched) indices of the vessels a fleet node steers
 
 Stamps carry the step: stamp = k * h in integer nanoseconds, and every node turns it
 back into k and computes t = k * h exactly as the headless runner does.
 """
 from __future__ import annotations
 
+import array
+
+import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -28,6 +36,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from usv_sim.core.world import quaternion_to_yaw, yaw_to_quaternion
 
 WORLD_FRAME = "map"
+FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC, FLEET_MEMBERS_TOPIC = "/fleet/odom", "/fleet/cmd", "/fleet/members"
+STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r")
+COMMAND_COLUMNS = ("index", "tau_u", "tau_r", "x_d", "y_d")
 
 
 class StepClock:
@@ -121,3 +132,63 @@ def terms_array(names: tuple[str, ...], values) -> Float64MultiArray:
     m.layout.dim = [MultiArrayDimension(label=",".join(names), size=len(names), stride=len(names))]
     m.data = [float(v) for v in values]
     return m
+
+
+def _doubles(values: np.ndarray) -> array.array:
+    """A float64 array as the array.array rclpy takes without checking element by element."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+def _table(k: int, rows: np.ndarray, columns: tuple[str, ...]) -> Float64MultiArray:
+    """[k, rows flattened]: the step in the padding element (layout.data_offset = 1)."""
+    n, c = rows.shape
+    m = Float64MultiArray()
+    m.layout.data_offset = 1
+    m.layout.dim = [MultiArrayDimension(label="vessel", size=n, stride=n * c),
+                    MultiArrayDimension(label=",".join(columns), size=c, stride=c)]
+    m.data = _doubles(np.concatenate(([float(k)], rows.ravel())))
+    return m
+
+
+def _untable(m: Float64MultiArray, columns: tuple[str, ...], what: str) -> tuple[int, np.ndarray]:
+    data = np.frombuffer(m.data, dtype=np.float64) if isinstance(m.data, array.array) else np.asarray(m.data, float)
+    c = len(columns)
+    if m.layout.data_offset != 1 or len(data) < 1 or (len(data) - 1) % c:
+        raise ValueError(f"{what}: expected [k, then rows of {c} ({', '.join(columns)})] with layout.data_offset 1, "
+                         f"got {len(data)} values, data_offset {m.layout.data_offset}")
+    k = data[0]
+    if not (np.isfinite(k) and k >= 0 and k == int(k)):
+        raise ValueError(f"{what}: step {k} is not a whole number >= 0")
+    return int(k), data[1:].reshape(-1, c)
+
+
+def fleet_states(k: int, states: np.ndarray) -> Float64MultiArray:
+    """Step k's measured states (n, 6) of every vessel, in the scenario's order (heading raw:
+    the receiver decodes it as odometry would, world.as_measured)."""
+    return _table(k, np.asarray(states, float), STATE_COLUMNS)
+
+
+def fleet_states_of(m: Float64MultiArray, n: int) -> tuple[int, np.ndarray]:
+    """(k, states (n, 6)) of fleet_states(); ValueError if it is not n vessels' states."""
+    k, rows = _untable(m, STATE_COLUMNS, FLEET_STATE_TOPIC)
+    if len(rows) != n:
+        raise ValueError(f"{FLEET_STATE_TOPIC}: {len(rows)} vessels, the scenario has {n}")
+    return k, rows
+
+
+def fleet_commands(k: int, indices, tau: np.ndarray, desired: np.ndarray) -> Float64MultiArray:
+    """Step k's commands (tau_u, tau_r) and desired points (x_d, y_d; NaN: none) of the vessels `indices`."""
+    rows = np.column_stack([np.asarray(indices, float), np.asarray(tau, float), np.asarray(desired, float)])
+    return _table(k, rows.reshape(-1, len(COMMAND_COLUMNS)), COMMAND_COLUMNS)
+
+
+def fleet_commands_of(m: Float64MultiArray, n: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """(k, vessel indices, tau (m, 2), desired (m, 2)) of fleet_commands(); ValueError if an
+    index is not one of the n vessels'."""
+    k, rows = _untable(m, COMMAND_COLUMNS, FLEET_COMMAND_TOPIC)
+    idx = rows[:, 0]
+    if not np.all((idx >= 0) & (idx < n) & (idx == np.floor(idx))):
+        raise ValueError(f"{FLEET_COMMAND_TOPIC}: vessel indices {idx.tolist()} not all in 0..{n - 1}")
+    return k, idx.astype(int), rows[:, 1:3], rows[:, 3:5]

@@ -20,6 +20,12 @@ the actuators delivered) while they are subscribed, `/simulator/missed` ([step, 
 vessels given zero thrust]) on degraded steps, and at the end `/simulator/done` (the
 step count, latched), waiting until subscribers have acknowledged everything.
 
+Fleet interface (messages.py): a fleet node (`fleet`) steers many followers with one
+message each way per step.  It announces its vessels on `/fleet/members`; for them the
+simulator publishes `/fleet/odom` (every vessel's measured state) and takes
+`/fleet/cmd` (command and desired point of each) instead of their own topics.  A
+vessel's own `odom` is published only while something subscribes to it.
+
 At the end it writes metrics.json (`metrics_path`), logs the summary table and exits.
 """
 from __future__ import annotations
@@ -38,7 +44,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Bool, Int32MultiArray, UInt64
+from std_msgs.msg import Bool, Float64MultiArray, Int32MultiArray, UInt64
 
 from usv_sim.core.metrics import MetricsAccumulator, write_metrics
 from usv_sim.core.plant import DivergenceError
@@ -54,6 +60,9 @@ WATCHDOG_PERIOD_S = 0.02
 ALL_DEGRADED_WAIT_S = 0.1
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# fleet members: the last announcement of each fleet node (there may be several)
+MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class SimulatorNode(Node):
@@ -101,6 +110,11 @@ class SimulatorNode(Node):
             self.cmd_subs.append(self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench",
                                                           lambda m, i=i: self._on_cmd(i, m), STEP_QOS))
             self.create_subscription(PoseStamped, f"/{nm}/desired_pose", lambda m, i=i: self._on_desired(i, m), STEP_QOS)
+        self.fleet_pub = self.create_publisher(Float64MultiArray, msg.FLEET_STATE_TOPIC, PUBLISH_QOS)
+        self.fleet_cmd_sub = self.create_subscription(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, self._on_fleet_cmd,
+                                                      STEP_QOS)
+        self.create_subscription(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, self._on_fleet_members, MEMBERS_QOS)
+        self.in_fleet = np.zeros(n, bool)            # steered over the fleet interface
 
         self.k = 0
         self.cmd = np.zeros((n, 2))                  # command received for the current step
@@ -134,9 +148,23 @@ class SimulatorNode(Node):
     def _on_recorder_ready(self, m: Bool) -> None:
         self.recorder_ready = bool(m.data)
 
+    def _on_fleet_members(self, m: Int32MultiArray) -> None:
+        idx = [int(i) for i in m.data]
+        bad = [i for i in idx if not 0 <= i < len(self.names)]
+        if bad:
+            self.get_logger().error(f"{msg.FLEET_MEMBERS_TOPIC}: vessel indices {bad} not in 0..{len(self.names) - 1}: ignored")
+            return
+        new = [i for i in idx if not self.in_fleet[i]]
+        self.in_fleet[idx] = True
+        if new:
+            self.get_logger().info("steered by a fleet node: " + ", ".join(self.names[i] for i in new))
+
     def _ready(self) -> np.ndarray:
-        """Per vessel: its odom and its cmd_wrench matched to a controller (not only discovered)."""
-        return np.array([self.odom_pubs[i].get_subscription_count() >= 1 and self.cmd_subs[i].get_publisher_count() >= 1
+        """Per vessel: its odom and its cmd_wrench (or the fleet topics, for a fleet member)
+        matched to a controller (not only discovered)."""
+        fleet = self.fleet_pub.get_subscription_count() >= 1 and self.fleet_cmd_sub.get_publisher_count() >= 1
+        return np.array([(self.in_fleet[i] and fleet) or (self.odom_pubs[i].get_subscription_count() >= 1
+                                                          and self.cmd_subs[i].get_publisher_count() >= 1)
                          for i in range(len(self.names))])
 
     def _start(self, ready: np.ndarray) -> None:
@@ -160,10 +188,17 @@ class SimulatorNode(Node):
             self._measured, self._measured_k = self.plant.measure(), self.k
         measured = self._measured
         d = self.plant.true_disturbance()
+        # what the controllers wait for first; the recorder's extras after
+        fleet = False
+        for i in vessels:
+            if self.odom_pubs[i].get_subscription_count():
+                self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
+            fleet |= bool(self.in_fleet[i])
+        if fleet and self.fleet_pub.get_subscription_count():
+            self.fleet_pub.publish(msg.fleet_states(self.k, measured))
         for i in vessels:
             if self.truth_pubs[i].get_subscription_count():
                 self.truth_pubs[i].publish(msg.odometry(stamp, self.names[i], self.plant.x[i]))
-            self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
             if self.dist_pubs[i].get_subscription_count():      # for the recorder and tools only
                 self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
         self._last_publish_wall = time.monotonic()
@@ -178,8 +213,30 @@ class SimulatorNode(Node):
         return self.degraded & (time.monotonic() - self.last_heard > self.step_timeout)
 
     def _on_cmd(self, i: int, m: WrenchStamped) -> None:
+        if self._take_cmd(i, self.clock.step_of(m.header.stamp), (m.wrench.force.x, m.wrench.torque.z)):
+            self._maybe_advance()
+
+    def _on_desired(self, i: int, m: PoseStamped) -> None:
+        if self._take_desired(i, self.clock.step_of(m.header.stamp), (m.pose.position.x, m.pose.position.y)):
+            self._maybe_advance()
+
+    def _on_fleet_cmd(self, m: Float64MultiArray) -> None:
+        try:
+            k, idx, tau, desired = msg.fleet_commands_of(m, len(self.names))
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring a malformed fleet command: {exc}", throttle_duration_sec=1.0)
+            return
+        took = False
+        for row, i in enumerate(idx):
+            took |= self._take_cmd(i, k, (float(tau[row, 0]), float(tau[row, 1])))
+            if np.isfinite(desired[row]).all():       # NaN: no desired point this step (a stale leader)
+                took |= self._take_desired(i, k, (float(desired[row, 0]), float(desired[row, 1])))
+        if took:
+            self._maybe_advance()
+
+    def _take_cmd(self, i: int, k: int, tau: tuple[float, float]) -> bool:
+        """Vessel i's command for step k; True if it is the awaited one (lock-step)."""
         self.last_heard[i] = time.monotonic()
-        tau = (m.wrench.force.x, m.wrench.torque.z)
         if not (math.isfinite(tau[0]) and math.isfinite(tau[1])):
             # the actuator gives zero thrust for it (FleetPlant.apply_limits); say so, once a second
             self.get_logger().warning(f"{self.names[i]}: non-finite command {tau}: zero thrust",
@@ -187,22 +244,21 @@ class SimulatorNode(Node):
         if self.realtime:
             self.last_cmd[i] = tau
             self.last_cmd_wall[i] = time.monotonic()
-            return
-        if self.phase != "running" or self.clock.step_of(m.header.stamp) != self.k or self.has_cmd[i]:
-            return
+            return False
+        if self.phase != "running" or k != self.k or self.has_cmd[i]:
+            return False
         self.cmd[i], self.has_cmd[i] = tau, True
-        self._maybe_advance()
+        return True
 
-    def _on_desired(self, i: int, m: PoseStamped) -> None:
+    def _take_desired(self, i: int, k: int, xy: tuple[float, float]) -> bool:
         self.last_heard[i] = time.monotonic()
-        xy = (m.pose.position.x, m.pose.position.y)
         if self.realtime:
             self.last_desired[i] = xy
-            return
-        if self.phase != "running" or self.clock.step_of(m.header.stamp) != self.k or self.has_desired[i]:
-            return
+            return False
+        if self.phase != "running" or k != self.k or self.has_desired[i]:
+            return False
         self.desired[i], self.has_desired[i] = xy, True
-        self._maybe_advance()
+        return True
 
     def _answered(self) -> np.ndarray:
         return self.has_cmd & self.has_desired
@@ -343,7 +399,7 @@ class SimulatorNode(Node):
         self.done_pub.publish(UInt64(data=self.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
         deadline = time.monotonic() + 3.0
-        for pub in [self.done_pub, *self.odom_pubs, *self.truth_pubs, *self.applied_pubs, *self.dist_pubs,
+        for pub in [self.done_pub, self.fleet_pub, *self.odom_pubs, *self.truth_pubs, *self.applied_pubs, *self.dist_pubs,
                     self.missed_pub, self.clock_pub]:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):

@@ -1,0 +1,168 @@
+"""The fleet node: many followers in one node, one message each way per step.
+
+`fleet [--vessels a,b] [--executor events|single] --ros-args -p scenario:=FILE ...`
+
+Each follower has its own FollowerControl (observer, filters, LVTD, DSSMC), exactly
+as in a follower node; what changes is the transport.  Per step the node takes
+`/fleet/odom` (every vessel's measured state, one message) and the leader's
+`formation_state`, computes every follower it steers and publishes one `/fleet/cmd`
+(command and desired point of each).  It announces its vessels on `/fleet/members`
+(latched), so the simulator knows which vessels to serve this way.  With many
+followers this replaces 2N message deliveries per step by 2, which is where a
+large formation's time goes (docs/performance.md).
+
+What a follower node has and this one has not: per-vessel `cmd_wrench`,
+`desired_pose`, `disturbance_estimate` and `control_terms` topics (so runs through
+it are not recorded: run_scenario.sh --fleet needs --no-record) and run-time gain
+parameters.  Lock-step and real time behave as in follower_node: a repeated step is
+answered from a cache, bit for bit; in real time a leader state older than
+`leader_timeout_s` gives zero thrust (and no desired point: NaN) and re-initialises
+the controllers.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray, Int32MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from usv_sim.core.scenario import load_scenario
+from usv_sim.core.world import as_measured
+from usv_sim.nodes import messages as msg
+from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, pop_option, run_node
+
+from ..core.formation import FollowerControl
+from ..core.geometry import LeaderState
+from .follower_node import group_names, scenario_argument
+
+MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class FleetNode(Node):
+    def __init__(self, names: list[str] | None = None, **kwargs):
+        """`names`: the followers to steer (default: all of the scenario's)."""
+        super().__init__("fleet", **kwargs)
+        p = DeclaredParameters(self)
+        path = p.declare("scenario", "", "scenario YAML file (required)")
+        if not path:
+            raise NodeSetupError("fleet: parameter 'scenario' (a YAML file) is required")
+        s = self.scenario = load_scenario(path)
+        self.lvtd = p.declare("lvtd", s.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
+        self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
+        leader_topic = p.declare("leader_state_topic", f"/{s.leader.name}/formation_state",
+                                 "the leader's formation_state topic")
+        self.leader_timeout = p.declare("leader_timeout_s", 1.0, "real time: a leader state older than this "
+                                        "is stale (wall s)", 0.001, 3600.0)
+        p.check_overrides()
+        names = group_names(s, "", "fleet") if names is None else names
+        if not names:
+            raise NodeSetupError("fleet: no follower to steer")
+        all_names = [v.name for v in s.vessels]
+        self.names = names
+        self.indices = np.array([all_names.index(nm) for nm in names])
+        self.cores = [FollowerControl(s, s.vessel(nm), self.lvtd) for nm in names]
+        self.n_vessels = len(all_names)
+        self.clock = msg.StepClock(s.control_period)
+
+        self.cmd_pub = self.create_publisher(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, PUBLISH_QOS)
+        members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, MEMBERS_QOS)
+        members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
+        self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS)
+        self.create_subscription(MultiDOFJointTrajectory, leader_topic, self._on_leader, STEP_QOS)
+        self.states: dict[int, np.ndarray] = {}     # lock-step: fleet states waiting for the leader's
+        self.leader: dict[int, LeaderState] = {}    # lock-step: leader states waiting for ours
+        self.latest_leader: LeaderState | None = None
+        self.latest_leader_wall = -float("inf")
+        self.stale = False
+        self.last_k = -1
+        self._cache: Float64MultiArray | None = None
+        self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)}), "
+                               f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
+
+    def reset(self) -> None:
+        for core in self.cores:
+            core.controller.reset()
+
+    # --- inputs -------------------------------------------------------------------
+    def _on_states(self, m: Float64MultiArray) -> None:
+        try:
+            k, rows = msg.fleet_states_of(m, self.n_vessels)
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring malformed fleet states: {exc}", throttle_duration_sec=1.0)
+            return
+        if not self.lockstep:
+            self._step_realtime(k, rows)
+            return
+        if k == self.last_k:                  # the simulator's retry: the same answer again
+            self.cmd_pub.publish(self._cache)
+            return
+        if k < self.last_k:
+            self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
+            self.reset()
+        self.states[k] = rows
+        self._try_step(k)
+
+    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
+        try:
+            k, ls = self.clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring a malformed leader state: {exc}")
+            return
+        self.latest_leader, self.latest_leader_wall = ls, time.monotonic()
+        if self.lockstep:
+            self.leader[k] = ls
+            self._try_step(k)
+
+    # --- stepping -----------------------------------------------------------------
+    def _compute(self, rows: np.ndarray, ls: LeaderState) -> tuple[np.ndarray, np.ndarray]:
+        """Every follower's (tau_u, tau_r) and desired point, as its follower node computes them."""
+        tau, desired = np.empty((len(self.cores), 2)), np.empty((len(self.cores), 2))
+        for j, (core, i) in enumerate(zip(self.cores, self.indices)):
+            tau[j], ref = core.step(as_measured(rows[i]), ls)
+            desired[j] = ref.x, ref.y
+        return tau, desired
+
+    def _try_step(self, k: int) -> None:
+        if k not in self.states or k not in self.leader or k == self.last_k:
+            return
+        tau, desired = self._compute(self.states.pop(k), self.leader.pop(k))
+        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
+        self.cmd_pub.publish(self._cache)
+        for buf in (self.states, self.leader):      # forget anything older than the step answered
+            for old in [j for j in buf if j < k]:
+                del buf[old]
+
+    def _step_realtime(self, k: int, rows: np.ndarray) -> None:
+        fresh = self.latest_leader is not None and time.monotonic() - self.latest_leader_wall <= self.leader_timeout
+        if not fresh:
+            if not self.stale:
+                self.get_logger().warning("no leader state yet: holding zero thrust" if self.latest_leader is None
+                                          else f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
+                self.stale = True
+            self.reset()                    # re-initialise from the state when the leader is back
+            zeros, no_point = np.zeros((len(self.cores), 2)), np.full((len(self.cores), 2), np.nan)
+            self.cmd_pub.publish(msg.fleet_commands(k, self.indices, zeros, no_point))
+            return
+        if self.stale:
+            self.get_logger().info("leader state fresh: following")
+            self.stale = False
+        tau, desired = self._compute(rows, self.latest_leader)
+        self.cmd_pub.publish(msg.fleet_commands(k, self.indices, tau, desired))
+
+
+def main(argv=None) -> int:
+    """`fleet [--executor events|single] [--vessels a,b] --ros-args -p scenario:=FILE ...`"""
+    wanted, argv = pop_option(sys.argv if argv is None else argv, "--vessels", "")
+
+    def make():
+        return FleetNode(group_names(load_scenario(scenario_argument(argv, "fleet")), wanted, "fleet"))
+    return run_node(make, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

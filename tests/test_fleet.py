@@ -1,0 +1,111 @@
+"""The fleet interface: one node steers many followers, one message each way per step."""
+import json
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from rosutil import private_domain
+from test_ros_graph import assert_same_metrics
+from usv_formation.core.runner import run_headless
+from usv_formation.inprocess import run_graph
+from usv_formation.nodes.fleet_node import FleetNode
+from usv_sim.core.scenario import load_scenario
+from usv_sim.nodes import messages as msg
+
+
+def test_fleet_messages_round_trip():
+    states = np.arange(18, dtype=float).reshape(3, 6) * 0.1
+    k, back = msg.fleet_states_of(msg.fleet_states(7, states), 3)
+    assert k == 7 and np.array_equal(back, states)
+    tau, desired = np.array([[1.0, -2.0], [3.0, 4.0]]), np.array([[5.0, 6.0], [np.nan, np.nan]])
+    k, idx, t, d = msg.fleet_commands_of(msg.fleet_commands(123456, [2, 1], tau, desired), 3)
+    assert k == 123456 and idx.tolist() == [2, 1] and np.array_equal(t, tau)
+    assert np.array_equal(d, desired, equal_nan=True)
+
+
+def _bad(data, offset=1):
+    m = msg.Float64MultiArray(data=[float(x) for x in data])
+    m.layout.data_offset = offset
+    return m
+
+
+@pytest.mark.parametrize("m, n, expect", [
+    (_bad([0.0] + [0.0] * 12), 3, "2 vessels, the scenario has 3"),
+    (_bad([0.0] + [0.0] * 13), 3, "got 14 values"),
+    (_bad([0.0] * 19, offset=0), 3, "data_offset 0"),
+    (_bad([1.5] + [0.0] * 18), 3, "step 1.5 is not a whole number"),
+    (_bad([]), 3, "got 0 values"),
+])
+def test_malformed_fleet_states_are_named(m, n, expect):
+    with pytest.raises(ValueError, match="/fleet/odom") as e:
+        msg.fleet_states_of(m, n)
+    assert expect in str(e.value)
+
+
+@pytest.mark.parametrize("index", [3.0, -1.0, 0.5, float("nan")])
+def test_fleet_command_for_a_vessel_that_does_not_exist(index):
+    with pytest.raises(ValueError, match="/fleet/cmd: vessel indices"):
+        msg.fleet_commands_of(_bad([4.0, index, 0.0, 0.0, 0.0, 0.0]), 3)
+
+
+def _run(scen, tmp_path, **kw):
+    with private_domain() as domain:
+        code = run_graph(scen, domain, tmp_path / "metrics.json", **kw)
+    assert code == 0
+    return json.loads((tmp_path / "metrics.json").read_text())
+
+
+def test_fleet_run_equals_headless(tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 8.0\n")
+    ros = _run(p, tmp_path, fleet=True)
+    assert ros["missed_steps"] == {"leader": 0, "follower_1": 0, "follower_2": 0}
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
+
+
+def test_fleet_parity_with_noise_without_lvtd(tmp_path, circle_path):
+    p = tmp_path / "noisy.yaml"
+    p.write_text(f"base: {circle_path}\nduration: 3.0\nnoise: {{position: 0.01, heading: 0.002, sway: 0.005}}\n")
+    ros = _run(p, tmp_path, fleet=True, lvtd=False, executor="single")
+    assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics, tol=0.0)
+
+
+def test_fleet_node_and_a_follower_node_share_a_run(tmp_path, line_path):
+    """follower_1 through the fleet interface, follower_2 through its own topics."""
+    p = tmp_path / "mixed.yaml"
+    p.write_text(f"base: {line_path}\nduration: 3.0\n")
+
+    def fleet(ctx):
+        return [FleetNode(["follower_1"], context=ctx, parameter_overrides=[Parameter("scenario", value=str(p))])]
+    ros = _run(p, tmp_path, followers=["follower_2"], extra_nodes=fleet)
+    assert ros["missed_steps"] == {"leader": 0, "follower_1": 0, "follower_2": 0}
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
+
+
+def test_real_time_fleet_follows_and_holds_zero_thrust_without_a_leader(tmp_path, line_path):
+    p = tmp_path / "rt.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    ros = _run(p, tmp_path, fleet=True, sim_params={"realtime": True, "rate": 2.0})
+    for name in ("follower_1", "follower_2"):
+        assert ros["vessels"][name]["max_abs_tau_u"] > 0.0
+    # no leader state at all: zero thrust and no desired point, the controllers re-initialised
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = FleetNode(None, context=ctx, parameter_overrides=[Parameter("scenario", value=str(p)),
+                                                                      Parameter("lockstep", value=False)])
+            sent = []
+            node.cmd_pub.publish = sent.append
+            node.cores[0].controller._started = True
+            node._on_states(msg.fleet_states(5, np.zeros((3, 6))))
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    k, idx, tau, desired = msg.fleet_commands_of(sent[0], 3)
+    assert k == 5 and idx.tolist() == [1, 2]
+    assert not tau.any() and np.isnan(desired).all()
+    assert not node.cores[0].controller._started
