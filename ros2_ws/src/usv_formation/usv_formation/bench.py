@@ -5,7 +5,7 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   lockstep_inprocess_rtf       the ROS graph, all nodes in one process (EventsExecutor)
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
   recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2)
-  followers_N_rtf              N followers abreast on case 2's line, multi-process, with the mean
+  followers_N_rtf              N followers abreast on case 2's line, multi-process, with the peak
                                resident memory per process (followers_N_rss_mb)
   followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
                                with its memory (followers_N_grouped_rss_mb)
@@ -63,7 +63,8 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet=False) -> float:
-    """Real-time factor of one run_scenario.sh run; with `rss`, fills it with mean RSS [MB] per node."""
+    """Real-time factor of one run_scenario.sh run; with `rss`, fills it with the peak RSS [MB] of each
+    node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
@@ -74,8 +75,7 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     samples: dict[str, list[int]] = {}
     while proc.poll() is None:
         time.sleep(0.5)
-        if rss is not None and (out / "logs" / "simulator.log").exists() and \
-                "real-time factor" in (out / "logs" / "simulator.log").read_text():
+        if rss is not None and (out / "logs" / "simulator.log").exists():
             for name, pid in node_pids(scenario_path).items():
                 kb = rss_kb(pid)
                 if kb:
@@ -85,7 +85,7 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
         err = (out / "run.log").read_text()
         raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode}):\n{err[-2000:]}")
     if rss is not None:
-        rss.update({k: sum(v) / len(v) / 1024 for k, v in samples.items()})
+        rss.update({k: max(v) / 1024 for k, v in samples.items()})
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
