@@ -13,8 +13,8 @@ Topics and their meaning (README.md has the full graph):
                                  world velocity (linear x, y; angular z = r) and world acceleration
                                  (linear x, y; angular z = r') -- what eq. (6) needs, twice differentiated
   <leader>/leader_pose           geometry_msgs/PoseStamped  the leader's pose, for tools
-The fleet interface (`followers --fleet`: many followers in one node, one message
-each way per step instead of one per vessel; see fleet_states / fleet_commands):
+The fleet interface (the `fleet` node, `run_scenario.sh --fleet`): many followers in one
+node, one message each way per step instead of one per vessel (fleet_states, fleet_commands):
   /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
   /fleet/cmd                     std_msgs/Float64MultiArray [k, then index tau_u tau_r x_d y_d per vessel]
   /fleet/members                 std_msgs/Int32MultiArray   (latched) indices of the vessels a fleet node steers
