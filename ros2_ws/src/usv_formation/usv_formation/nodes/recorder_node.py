@@ -11,8 +11,11 @@ bag.writer.BagWriter.  log_time is simulation time: the stamp in the message's
 header, read from its CDR bytes, or for unstamped types the newest stamp seen.
 
 Lock-step protocol with the simulator, so that nothing is lost:
-  * once every expected topic's subscription is matched to its publisher, it
-    publishes `/recorder/ready` (latched); the simulator waits for it;
+  * once every expected topic's subscription is matched to its publisher, and
+    still is MATCH_SETTLE_S later, it publishes `/recorder/ready` (latched); the
+    simulator waits for it.  The wait is for the other side: a subscription sees
+    its publisher matched before that publisher has matched it, and a publisher
+    sends only to the subscriptions it has matched;
   * a repeat of the previous message on a topic (the simulator's retry) is dropped,
     so per-step topics hold exactly one message per step;
   * when `/simulator/done` (latched, the step count) arrives it waits until every
@@ -43,6 +46,7 @@ from ..bag.definitions import msg_text, normalize
 from ..bag.writer import BagWriter
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+MATCH_SETTLE_S = 1.0
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -115,6 +119,7 @@ class RecorderNode(Node):
         self.ready_pub = self.create_publisher(Bool, "/recorder/ready", LATCHED)
         self.create_subscription(UInt64, "/simulator/done", self._on_done, LATCHED)
         self.ready = False
+        self.matched_since: float | None = None
         self.done_steps: int | None = None
         self.done_wall = 0.0
         self.stop_wall: float | None = None
@@ -171,7 +176,11 @@ class RecorderNode(Node):
     def _tick(self) -> None:
         now = time.monotonic()
         if not self.ready:
-            if all(s.get_publisher_count() >= 1 for t, s in self.subs.items() if t in self.topics and s):
+            if not all(s.get_publisher_count() >= 1 for t, s in self.subs.items() if t in self.topics and s):
+                self.matched_since = None
+            elif self.matched_since is None:
+                self.matched_since = now
+            elif now - self.matched_since >= MATCH_SETTLE_S:
                 self.ready = True
                 self.ready_pub.publish(Bool(data=True))
                 self.get_logger().info("all topics matched: ready")

@@ -58,6 +58,9 @@ WATCHDOG_PERIOD_S = 0.02
 # When every vessel is degraded nothing drives the pace: wait this long per step for any
 # of them (an answer rejoins it) instead of racing ahead of controllers that are merely slow.
 ALL_DEGRADED_WAIT_S = 0.1
+# A watchdog tick this late means the simulator itself did not run (SIGSTOP, a starved
+# CPU): that time is not held against the vessels' step timeouts.
+STALL_S = 0.5
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # fleet members: the last announcement of each fleet node (there may be several)
@@ -135,6 +138,7 @@ class SimulatorNode(Node):
         self.exit_code = 0
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._t0_wall = self._step_wall = self._last_publish_wall = self._last_progress = time.monotonic()
+        self._last_watchdog = self._t0_wall
         self.watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watchdog, clock=wall)
         self.rt_timer = None
         if self.realtime:
@@ -321,6 +325,14 @@ class SimulatorNode(Node):
 
     def _watchdog(self) -> None:
         now = time.monotonic()
+        stalled, self._last_watchdog = now - self._last_watchdog, now
+        if stalled > STALL_S and self.phase == "running":
+            # the answers that came meanwhile are still queued: give them their time
+            self._step_wall += stalled
+            self._last_publish_wall += stalled
+            self.last_heard += stalled
+            self.get_logger().warning(f"the simulator did not run for {stalled:.1f} s: "
+                                      "not counted against the vessels' step timeouts")
         if self.phase == "startup":
             if not self.recorder_ready:
                 if now - self._t0_wall >= self.startup_timeout:
