@@ -13,6 +13,7 @@ and read_bag() joins them in order (complete only if every piece is).
 from __future__ import annotations
 
 import importlib
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,7 +128,7 @@ def _read_file(path: Path) -> BagContents:
                     if isinstance(rec, Footer):
                         out.complete = True
                     _take(out, rec, channels, schemas)
-        except (McapError, EOFError, ValueError, OSError) as exc:
+        except (McapError, EOFError, ValueError, OSError, struct.error) as exc:   # struct: a record cut short
             out.problems.append(f"file ends or breaks after {n_chunks} chunk(s): {type(exc).__name__}: {exc}; "
                                 "everything before that point was read")
         except Exception as exc:  # anything else from a damaged file: report, keep what was read
