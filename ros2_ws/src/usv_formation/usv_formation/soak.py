@@ -104,14 +104,21 @@ def main(argv=None) -> int:
     unfinished = []
     index_bytes = []                       # per piece: what its writer held as chunk index
     chunks = 0
+    files = []                             # per piece: name, first and last log time [s], messages
     for piece in pieces:
+        first, last_t, n_msgs = None, None, 0
         with open(piece, "rb") as f:
             reader = make_reader(f)
             for _, channel, message in reader.iter_messages(log_time_order=False):
+                first = message.log_time if first is None else min(first, message.log_time)
+                last_t = message.log_time if last_t is None else max(last_t, message.log_time)
+                n_msgs += 1
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
                 if message.log_time < last.get(channel.topic, -1):
                     backwards += 1
                 last[channel.topic] = message.log_time
+        files.append({"file": piece.name, "first_log_time_s": None if first is None else first / 1e9,
+                      "last_log_time_s": None if last_t is None else last_t / 1e9, "messages": n_msgs})
         try:
             n, held = chunk_index_memory(piece)
         except Exception as exc:            # no summary: the piece was not finalized
@@ -126,7 +133,7 @@ def main(argv=None) -> int:
     ok = bool(pieces) and not short and backwards == 0 and not unfinished
     report = {"sim_seconds": info["sim_time_s"], "wall_seconds": info["wall_time_s"],
               "real_time_factor": info["real_time_factor"], "steps": steps, "split_bag_s": args.split_bag,
-              "bag_files": len(pieces), "bag_files_unfinished": unfinished,
+              "bag_files": len(pieces), "bag_files_unfinished": unfinished, "bag_file_spans": files,
               "bag_bytes": size, "bag_messages": sum(counts.values()),
               "per_step_topics_complete": not short, "topics_short": short,
               "log_time_went_backwards": backwards, "rss_kb": {}}

@@ -22,6 +22,8 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from .writer import piece_path
+
 MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -68,7 +70,7 @@ def bag_pieces(path: str | Path) -> list[Path]:
     if path.exists():
         return [path]
     pieces = []
-    while (p := path.with_name(f"{path.stem}_{len(pieces)}{path.suffix}")).exists():
+    while (p := piece_path(path, len(pieces))).exists():
         pieces.append(p)
     return pieces
 

@@ -18,9 +18,9 @@ Split bags (`max_duration_ns` > 0, rosbag2's `--max-bag-duration`): the recordin
 own schemas, channels, run info and summary.  File i is closed when the first
 message at or past t0 + (i + 1) D arrives (t0: the first log time, D:
 `max_duration_ns`); a message stamped earlier that arrives later (from another
-process) goes into the next file, so per topic log times still never go backwards.  A writer holds the chunk index of the file it is writing until it writes that
-file's summary; splitting releases it at every split, so a long recording's memory
-stays flat.  reader.bag_pieces(path) finds the pieces again from `path`.
+process) goes into the next file, so per topic log times still never go backwards.
+A writer holds the chunk index of the file it is writing until it writes that file's
+summary; splitting releases it at every split, so a long recording's memory stays flat.  reader.bag_pieces(path) finds the pieces again from `path`.
 """
 from __future__ import annotations
 
@@ -103,7 +103,6 @@ class BagWriter:
         self.files: list[Path] = []          # the files written so far, the open one last
         self._run_info: tuple[dict, str | None] | None = None
         self.first_time: int | None = None
-        self.last_time = 0
         self._piece_end: int | None = None   # split bags: log time at which the open file is closed
         self.closed = False
         self._open_piece()
@@ -175,7 +174,6 @@ class BagWriter:
         self._piece_last = max(self._piece_last, log_time_ns)
         if self.first_time is None or log_time_ns < self.first_time:
             self.first_time = log_time_ns
-        self.last_time = max(self.last_time, log_time_ns)
 
     def bag_metadata(self) -> dict:
         """rosbag2's BagMetadata of the file being written."""

@@ -22,7 +22,6 @@ the controllers.
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 from rclpy.node import Node
@@ -37,7 +36,7 @@ from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, Node
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
-from .follower_node import group_names, scenario_argument
+from .follower_node import LeaderWatch, StepPairs, group_names, parse_leader, scenario_argument
 
 MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -74,11 +73,8 @@ class FleetNode(Node):
         members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
         self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS)
         self.create_subscription(MultiDOFJointTrajectory, leader_topic, self._on_leader, STEP_QOS)
-        self.states: dict[int, np.ndarray] = {}     # lock-step: fleet states waiting for the leader's
-        self.leader: dict[int, LeaderState] = {}    # lock-step: leader states waiting for ours
-        self.latest_leader: LeaderState | None = None
-        self.latest_leader_wall = -float("inf")
-        self.stale = False
+        self.pairs = StepPairs()                    # lock-step: fleet states and the leader's state
+        self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.last_k = -1
         self._cache: Float64MultiArray | None = None
         self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)}), "
@@ -104,18 +100,17 @@ class FleetNode(Node):
         if k < self.last_k:
             self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
             self.reset()
-        self.states[k] = rows
+        self.pairs.own[k] = rows
         self._try_step(k)
 
     def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
-        try:
-            k, ls = self.clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
-        except ValueError as exc:
-            self.get_logger().error(f"ignoring a malformed leader state: {exc}")
+        parsed = parse_leader(m, self.clock, self.get_logger())
+        if parsed is None:
             return
-        self.latest_leader, self.latest_leader_wall = ls, time.monotonic()
+        k, ls = parsed
+        self.watch.heard(ls)
         if self.lockstep:
-            self.leader[k] = ls
+            self.pairs.leader[k] = ls
             self._try_step(k)
 
     # --- stepping -----------------------------------------------------------------
@@ -128,30 +123,19 @@ class FleetNode(Node):
         return tau, desired
 
     def _try_step(self, k: int) -> None:
-        if k not in self.states or k not in self.leader or k == self.last_k:
-            return
-        tau, desired = self._compute(self.states.pop(k), self.leader.pop(k))
-        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
-        self.cmd_pub.publish(self._cache)
-        for buf in (self.states, self.leader):      # forget anything older than the step answered
-            for old in [j for j in buf if j < k]:
-                del buf[old]
+        pair = None if k == self.last_k else self.pairs.pop(k)
+        if pair is not None:
+            tau, desired = self._compute(*pair)
+            self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
+            self.cmd_pub.publish(self._cache)
 
     def _step_realtime(self, k: int, rows: np.ndarray) -> None:
-        fresh = self.latest_leader is not None and time.monotonic() - self.latest_leader_wall <= self.leader_timeout
-        if not fresh:
-            if not self.stale:
-                self.get_logger().warning("no leader state yet: holding zero thrust" if self.latest_leader is None
-                                          else f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
-                self.stale = True
+        if not self.watch.fresh():
             self.reset()                    # re-initialise from the state when the leader is back
             zeros, no_point = np.zeros((len(self.cores), 2)), np.full((len(self.cores), 2), np.nan)
             self.cmd_pub.publish(msg.fleet_commands(k, self.indices, zeros, no_point))
             return
-        if self.stale:
-            self.get_logger().info("leader state fresh: following")
-            self.stale = False
-        tau, desired = self._compute(rows, self.latest_leader)
+        tau, desired = self._compute(rows, self.watch.latest)
         self.cmd_pub.publish(msg.fleet_commands(k, self.indices, tau, desired))
 
 

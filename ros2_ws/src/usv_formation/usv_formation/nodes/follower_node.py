@@ -27,6 +27,58 @@ from ..core.geometry import LeaderState
 from .controller_node import ControllerNode
 
 
+def parse_leader(m: MultiDOFJointTrajectory, clock: msg.StepClock, logger) -> tuple[int, LeaderState] | None:
+    """(step, leader state) of a formation_state message; None (logged) if malformed."""
+    try:
+        return clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
+    except ValueError as exc:
+        logger.error(f"ignoring a malformed leader state: {exc}")
+        return None
+
+
+class StepPairs:
+    """Lock-step: a follower's own input and the leader's state of each step, waiting for each other."""
+
+    def __init__(self):
+        self.own: dict[int, object] = {}
+        self.leader: dict[int, LeaderState] = {}
+
+    def pop(self, k: int):
+        """(own input, leader state) of step k once both are in, forgetting older steps; else None."""
+        if k not in self.own or k not in self.leader:
+            return None
+        pair = self.own.pop(k), self.leader.pop(k)
+        for buf in (self.own, self.leader):
+            for old in [j for j in buf if j < k]:
+                del buf[old]
+        return pair
+
+
+class LeaderWatch:
+    """Real time: the newest leader state and whether it is fresh, saying once when that changes."""
+
+    def __init__(self, logger, timeout_s: float):
+        self.logger, self.timeout = logger, timeout_s
+        self.latest: LeaderState | None = None
+        self.latest_wall = -float("inf")
+        self.stale = False
+
+    def heard(self, ls: LeaderState) -> None:
+        self.latest, self.latest_wall = ls, time.monotonic()
+
+    def fresh(self) -> bool:
+        fresh = self.latest is not None and time.monotonic() - self.latest_wall <= self.timeout
+        if not fresh and not self.stale:
+            if self.latest is None:
+                self.logger.info("no leader state yet: holding zero thrust")
+            else:
+                self.logger.warning(f"leader state stale (> {self.timeout:g} s): holding zero thrust")
+        elif fresh and self.stale:
+            self.logger.info("leader state fresh: following")
+        self.stale = not fresh
+        return fresh
+
+
 class FollowerNode(ControllerNode):
     role = "follower"
 
@@ -42,11 +94,8 @@ class FollowerNode(ControllerNode):
         self.core = FollowerControl(self.scenario, self.vessel, self.lvtd)
         if subscribe_leader:
             self.create_subscription(MultiDOFJointTrajectory, topic, self._on_leader, STEP_QOS)
-        self.odom: dict[int, tuple] = {}          # lock-step: own states waiting for the leader's
-        self.leader: dict[int, LeaderState] = {}  # lock-step: leader states waiting for ours
-        self.latest_leader: LeaderState | None = None
-        self.latest_leader_wall = -float("inf")
-        self.stale = False
+        self.pairs = StepPairs()                  # lock-step: own odometry and the leader's state
+        self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.get_logger().info(f"follower '{self.vessel.name}' of '{leader}', offset "
                                f"({self.vessel.offset[0]:.3f}, {self.vessel.offset[1]:.3f}) m, "
                                f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
@@ -61,17 +110,12 @@ class FollowerNode(ControllerNode):
             self.take_leader(*parsed)
 
     def parse_leader(self, m: MultiDOFJointTrajectory) -> tuple[int, LeaderState] | None:
-        """(step, leader state) of a formation_state message; None (logged) if malformed."""
-        try:
-            return self.clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
-        except ValueError as exc:
-            self.get_logger().error(f"ignoring a malformed leader state: {exc}")
-            return None
+        return parse_leader(m, self.clock, self.get_logger())
 
     def take_leader(self, k: int, ls: LeaderState) -> None:
-        self.latest_leader, self.latest_leader_wall = ls, time.monotonic()
+        self.watch.heard(ls)
         if self.lockstep:
-            self.leader[k] = ls
+            self.pairs.leader[k] = ls
             self._try_step(k)
 
     def _on_odom(self, m: Odometry) -> None:
@@ -81,36 +125,21 @@ class FollowerNode(ControllerNode):
             return
         if not self.new_step(k):
             return
-        self.odom[k] = msg.state_of(m)
+        self.pairs.own[k] = msg.state_of(m)
         self._try_step(k)
 
     def _try_step(self, k: int) -> None:
-        if k not in self.odom or k not in self.leader or k == self.last_k:
-            return
-        tau, ref = self.core.step(self.odom.pop(k), self.leader.pop(k))
-        self.answer(k, tau, ref)
-        # forget anything older than the step just answered
-        for buf in (self.odom, self.leader):
-            for old in [j for j in buf if j < k]:
-                del buf[old]
+        pair = None if k == self.last_k else self.pairs.pop(k)
+        if pair is not None:
+            tau, ref = self.core.step(*pair)
+            self.answer(k, tau, ref)
 
     def _step_realtime(self, k: int, state) -> None:
-        fresh = self.latest_leader is not None and time.monotonic() - self.latest_leader_wall <= self.leader_timeout
-        if not fresh:
-            if not self.stale:
-                if self.latest_leader is None:
-                    self.get_logger().info("no leader state yet: holding zero thrust")
-                else:
-                    self.get_logger().warning(f"leader state stale (> {self.leader_timeout:g} s): holding zero thrust")
-                self.stale = True
+        if not self.watch.fresh():
             self.controller.reset()         # re-initialise from the state when the leader is back
-            stamp = self.clock.stamp(k)
-            self.cmd_pub.publish(msg.command(stamp, self.vessel.name, 0.0, 0.0))
+            self.cmd_pub.publish(msg.command(self.clock.stamp(k), self.vessel.name, 0.0, 0.0))
             return
-        if self.stale:
-            self.get_logger().info("leader state fresh: following")
-            self.stale = False
-        tau, ref = self.core.step(state, self.latest_leader)
+        tau, ref = self.core.step(state, self.watch.latest)
         self.answer(k, tau, ref)
 
 
