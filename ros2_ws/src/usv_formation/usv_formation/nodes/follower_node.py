@@ -55,13 +55,14 @@ class StepPairs:
 
 
 class LeaderWatch:
-    """Real time: the newest leader state and whether it is fresh, saying once when that changes."""
+    """Real time: the newest leader state and whether it is fresh, saying so at the first
+    check and whenever that changes."""
 
     def __init__(self, logger, timeout_s: float):
         self.logger, self.timeout = logger, timeout_s
         self.latest: LeaderState | None = None
         self.latest_wall = -float("inf")
-        self.stale = False
+        self.stale: bool | None = None       # None: not checked yet
 
     def heard(self, ls: LeaderState) -> None:
         self.latest, self.latest_wall = ls, time.monotonic()
@@ -73,7 +74,7 @@ class LeaderWatch:
                 self.logger.info("no leader state yet: holding zero thrust")
             else:
                 self.logger.warning(f"leader state stale (> {self.timeout:g} s): holding zero thrust")
-        elif fresh and self.stale:
+        elif fresh and self.stale is not False:
             self.logger.info("leader state fresh: following")
         self.stale = not fresh
         return fresh
