@@ -13,3 +13,6 @@ source "$ROOT/ros2_ws/install/setup.bash"
 export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$ROOT/.venv"
 unset _usv_nounset
 export PYTHONDONTWRITEBYTECODE=1
+# Fast DDS sends from the publishing thread (no hand-over to a sender thread): faster
+# lock-step here (docs/performance.md). Set it yourself to choose otherwise.
+export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"

@@ -3,6 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--no-record] [--split-bag S]
+#                           [--recorder-nice N]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -10,13 +11,15 @@
 # steers them all over /fleet/odom and /fleet/cmd, one message each way per step (--no-record).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
+# The recorder runs at nice N (default 10, 0..19): it needs throughput, not latency, and
+# the simulator holds its next step while the recorder is 300 steps behind, so it loses nothing.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false recorder_nice=10
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -32,6 +35,7 @@ while [ $# -gt 0 ]; do
     --group-followers) group=true; shift ;;
     --fleet) fleet=true; shift ;;
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
+    --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -39,6 +43,8 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
+[[ "$recorder_nice" =~ ^[0-9]+$ ]] && [ "$recorder_nice" -le 19 ] \
+  || { echo "error: --recorder-nice must be an integer in 0..19, got '$recorder_nice'" >&2; exit 2; }
 if $fleet; then
   $group && { echo "error: --fleet and --group-followers: choose one" >&2; exit 2; }
   $record && ! $inprocess && { echo "error: --fleet runs are not recorded (the fleet node has no per-vessel topics to record): add --no-record" >&2; exit 2; }
@@ -120,7 +126,7 @@ rec_pid="" wait_rec=false
 if $record; then
   bag="$out/$name${lvtd_suffix}.mcap"
   rm -f "$bag" "${bag%.mcap}"_[0-9]*.mcap
-  start recorder "$out/logs/recorder.log" "$bin_recorder" --executor "$executor" --ros-args \
+  start recorder "$out/logs/recorder.log" nice -n "$recorder_nice" "$bin_recorder" --executor "$executor" --ros-args \
     -p scenario:="$scenario" -p path:="$bag" -p max_bag_duration_s:="$split" "${lvtd_args[@]}"
   rec_pid=${pids[-1]}; wait_rec=true
 fi

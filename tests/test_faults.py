@@ -10,6 +10,8 @@ import pytest
 
 from rosutil import private_domain
 from usv_formation.bag.reader import read_bag
+from usv_formation.nodes.recorder_node import expected_topics
+from usv_sim.core.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 FOLLOWER = REPO / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "follower"
@@ -115,6 +117,41 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
     bag = read_bag(out / "straight_triangle.mcap")
     assert bag.complete, bag.problems
     assert bag.count("/leader/odom") > 0
+
+
+def test_stopped_recorder_holds_the_simulator(tmp_path, scenario):
+    """A stopped recorder (SIGSTOP: as starved as a process gets) makes the simulator wait
+    for it: 3 s stopped at a few times real time is more steps than the publishers'
+    1000-sample history. (The few messages in flight at the freeze itself can still be
+    lost in Fast DDS: docs/reliability.md.)"""
+    scen = scenario(40.0)
+    out = tmp_path / "out"
+    sim_log = out / "logs" / "simulator.log"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain)
+        try:
+            _wait_log(sim_log, "real-time factor")                     # stepping
+            recorder = _pids(f"lib/usv_formation/recorder .*scenario:={scen}")
+            assert len(recorder) == 1
+            os.kill(recorder[0], signal.SIGSTOP)
+            try:
+                _wait_log(sim_log, "waiting for the recorder")
+                time.sleep(3.0)
+            finally:
+                os.kill(recorder[0], signal.SIGCONT)
+            _, stderr = run.communicate(timeout=240)
+        finally:
+            os.killpg(run.pid, signal.SIGINT) if run.poll() is None else None
+    assert run.returncode == 0, stderr[-2000:]
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["recorder_wait_s"] >= 3.0
+    assert not any(json.loads((out / "metrics.json").read_text())["missed_steps"].values())
+    bag = read_bag(out / "straight_triangle.mcap")
+    assert bag.complete, bag.problems
+    _, per_step = expected_topics(load_scenario(scen))
+    # the hold keeps the recorder within 300 steps: without it, a whole stretch of
+    # steps past the history would be missing on every topic
+    assert min(bag.count(t) for t in per_step) >= 4000 - 100
 
 
 def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):

@@ -46,6 +46,8 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     ([], "no scenario file"),
     (["scenarios/straight_triangle.yaml", "--split-bag", "ten"], "--split-bag must be a positive number, got 'ten'"),
     (["scenarios/straight_triangle.yaml", "--split-bag"], "[--split-bag S]"),   # the usage text
+    (["scenarios/straight_triangle.yaml", "--recorder-nice", "20"], "--recorder-nice must be an integer in 0..19, got '20'"),
+    (["scenarios/straight_triangle.yaml", "--recorder-nice", "-1"], "--recorder-nice must be an integer in 0..19, got '-1'"),
 ])
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)

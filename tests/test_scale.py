@@ -7,6 +7,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from rosutil import private_domain
+from usv_formation import chain_probe
 from usv_formation.core.batch import run_batch
 from usv_formation.core.runner import run_headless
 from usv_formation.generate import generate, slot
@@ -89,3 +91,12 @@ def test_twenty_follower_v_fails_with_the_leader_yaw_acceleration_fed_forward(re
     m = run_headless(_v20(repo, 60.0, leader_yaw_accel_feedforward=True)).metrics["vessels"]
     assert max(v["final_error_m"] for k, v in m.items() if k != "leader") > 0.2
     assert m["follower_1"]["final_error_m"] < m["follower_19"]["final_error_m"]
+
+
+def test_chain_probe_steps_the_graph_messages_lock_step(monkeypatch):
+    """bench's ceiling: the paper graph's messages with empty callbacks, one process per node."""
+    with private_domain() as domain:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        r = chain_probe.run(followers=2, steps=300, timeout=120)
+    assert r["steps"] == 300 and r["wall_s"] > 0
+    assert r["real_time_factor"] == pytest.approx(300 * 0.01 / r["wall_s"])

@@ -1,10 +1,14 @@
 """`bench [--quick] [--json FILE]`: speed of every runner, measured in this one run.
 
 Prints real-time factors (simulated seconds per wall second) as a table:
-  headless_rtf                 the pure core, both paper cases (3 USVs, 100 Hz)
+  headless_rtf                 the pure core, both paper cases (3 USVs, 100 Hz), with its C
+                               kernels (headless_python_rtf_*: the Python reference, USV_NATIVE=0)
   lockstep_inprocess_rtf       the ROS graph, all nodes in one process (EventsExecutor)
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
-  recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2)
+  lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
+                               the most any lock-step multi-process run can reach here
+  recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2; the
+                               median of PAIRS alternating recorded and unrecorded runs)
   followers_N_rtf              N followers abreast on case 2's line, multi-process, with the peak
                                resident memory per process (followers_N_rss_mb)
   followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
@@ -27,12 +31,15 @@ import tempfile
 import time
 from pathlib import Path
 
+from usv_sim.core import native
 from usv_sim.core.scenario import load_scenario
 
+from . import chain_probe
 from .core.runner import run_headless
 from .inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
+PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
 FOLLOWERS = (2, 5, 10, 20, 50)
 # how the followers run: (key infix, label, run_scenario.sh flags)
 WAYS = (("", "one process each", {}), ("_grouped", "in one process", {"group": True}),
@@ -45,11 +52,24 @@ def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
     return p
 
 
-def headless_rtf(scenario_path: Path) -> float:
+def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
+    """Real-time factor of one headless run; kernels 'off' runs the Python reference."""
     s = load_scenario(scenario_path)
-    t0 = time.perf_counter()
-    run_headless(s)
-    return s.duration / (time.perf_counter() - t0)
+    saved = os.environ.get("USV_NATIVE")
+    os.environ["USV_NATIVE"] = kernels
+    native._loaded.clear()
+    try:
+        t0 = time.perf_counter()
+        run_headless(s)
+        return s.duration / (time.perf_counter() - t0)
+    finally:
+        os.environ.pop("USV_NATIVE") if saved is None else os.environ.__setitem__("USV_NATIVE", saved)
+        native._loaded.clear()
+
+
+def median(xs: list[float]) -> float:
+    xs = sorted(xs)
+    return xs[len(xs) // 2] if len(xs) % 2 else 0.5 * (xs[len(xs) // 2 - 1] + xs[len(xs) // 2])
 
 
 def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events") -> float:
@@ -123,17 +143,27 @@ def main(argv: list[str] | None = None) -> int:
         for case in CASES:
             short = _short(repo, case, duration, tmp)
             print(f"  {case}: headless ...", file=sys.stderr, flush=True)
-            res[f"headless_rtf_{case}"] = headless_rtf(short)
+            res[f"headless_rtf_{case}"] = headless_rtf(short, "on")
+            res[f"headless_python_rtf_{case}"] = headless_rtf(short, "off")
             for ex in ("events", "single"):
                 print(f"  {case}: in-process ({ex}) ...", file=sys.stderr, flush=True)
                 res[f"lockstep_inprocess_{ex}_rtf_{case}"] = inprocess_rtf(short, tmp, domain, ex)
                 print(f"  {case}: multi-process ({ex}) ...", file=sys.stderr, flush=True)
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
-        print("  recorder overhead ...", file=sys.stderr, flush=True)
+        print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S))
+        del os.environ["ROS_DOMAIN_ID"]
+        res["lockstep_ceiling_rtf"], res["lockstep_ceiling_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
+        print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
         short = _short(repo, "straight_triangle", duration, tmp)
-        rec = multiprocess_rtf(repo, short, tmp, record=True, tag="_rec")
-        norec = multiprocess_rtf(repo, short, tmp, record=False, tag="_norec")
+        recs, norecs = [], []
+        for i in range(PAIRS):
+            recs.append(multiprocess_rtf(repo, short, tmp, record=True, tag=f"_rec{i}"))
+            norecs.append(multiprocess_rtf(repo, short, tmp, record=False, tag=f"_norec{i}"))
+        rec, norec = median(recs), median(norecs)
         res["lockstep_multiprocess_recorded_rtf"], res["lockstep_multiprocess_unrecorded_rtf"] = rec, norec
+        res["lockstep_multiprocess_recorded_runs"], res["lockstep_multiprocess_unrecorded_runs"] = recs, norecs
         res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
         res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
                                                                   fleet=True)
@@ -160,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nreal-time factors ({duration:g} s of simulated time per run, 100 Hz control, 3 USVs, "
           f"{os.cpu_count()} cores)")
     print(f"{'runner':<46}{'circle_parallel':>17}{'straight_triangle':>19}")
-    rows = [("headless core", "headless_rtf_{}"),
+    rows = [("headless core, C kernels", "headless_rtf_{}"),
+            ("headless core, Python reference", "headless_python_rtf_{}"),
             ("ROS lock-step, in-process, EventsExecutor", "lockstep_inprocess_events_rtf_{}"),
             ("ROS lock-step, in-process, SingleThreaded", "lockstep_inprocess_single_rtf_{}"),
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
@@ -170,7 +201,9 @@ def main(argv: list[str] | None = None) -> int:
                                        for i, c in enumerate(CASES)))
     print(f"\nheadline: headless_rtf {res['headless_rtf']:.1f}, lockstep_inprocess_rtf "
           f"{res['lockstep_inprocess_rtf']:.1f}, lockstep_multiprocess_rtf {res['lockstep_multiprocess_rtf']:.1f}")
-    print(f"\nrecording: {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
+    print(f"\nceiling, the same graph's messages with empty callbacks: {res['lockstep_ceiling_rtf']:.1f}x "
+          f"({res['lockstep_ceiling_ms_per_step']:.2f} ms per step)")
+    print(f"\nrecording (medians of {PAIRS} pairs): {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
           f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
           f"{res['recorder_overhead_pct']:.0f} %; through a fleet node, not recorded, "
           f"{res['lockstep_multiprocess_fleet_rtf']:.1f}x")

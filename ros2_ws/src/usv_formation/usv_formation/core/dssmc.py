@@ -26,10 +26,12 @@ Choices the paper leaves open (documented in docs/method.md):
   its backward difference as v''_f; |alpha_u| in eq. (34) is floored at
   alpha_u_min, keeping its sign.
 
-Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.
+Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.  This
+class is the reference; dssmc_native.py runs the same period in C, bit for bit.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 
@@ -122,6 +124,11 @@ class DSSMCController:
     def reset(self) -> None:
         """Forget all internal state; the next `step` re-initialises from its measurement."""
         self._started = False
+
+    def set_gains(self, **changes) -> None:
+        """Change gains between periods (the ROS nodes' parameters); state is kept."""
+        self.g = dataclasses.replace(self.g, **changes)
+        self.filter_u.T, self.filter_p.T = self.g.T1, self.g.T2
 
     def _start(self, state, ref: Reference) -> None:
         x, y, psi, u, v, r = state
@@ -243,6 +250,12 @@ class DSSMCController:
             r_dot_d=r_dot_d, d_hat_u=d_hat_u, d_hat_v=d_hat_v, d_hat_r=d_hat_r,
             tau_u_raw=tau_u_raw, tau_r_raw=tau_r_raw)
         return tau_u, tau_r
+
+    @property
+    def d_hat(self) -> tuple[float, float, float]:
+        """The disturbance estimate of the last step [N, N, N m] (eq. 9)."""
+        t = self.terms
+        return t["d_hat_u"], t["d_hat_v"], t["d_hat_r"]
 
     def model_acceleration(self, state, tau):
         """[u', v', r'] the vessel expects from its own model, command and estimate (eq. 3).

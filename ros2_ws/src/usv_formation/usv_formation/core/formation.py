@@ -9,6 +9,7 @@ from __future__ import annotations
 from usv_sim.core.scenario import Scenario, VesselSpec
 
 from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
+from .dssmc_native import NativeDSSMCController, native_lib
 from .geometry import LeaderState, Reference, follower_reference, leader_state
 from .paths import Circle, Lemniscate, Line, Waypoints
 
@@ -35,10 +36,17 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None) -> Controlle
 
 
 def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None,
-                    xp=SCALAR_MATH) -> DSSMCController:
-    """The vessel's DSSMC with the scenario's gains and limits and the *nominal* model."""
-    return DSSMCController(Gains(**vessel.gains), vessel.limits, scenario.model,
-                           controller_config(scenario, lvtd), scenario.control_period, xp)
+                    xp=SCALAR_MATH):
+    """The vessel's DSSMC with the scenario's gains and limits and the *nominal* model.
+
+    One vessel runs in C when the kernel is available (dssmc_native.py, same numbers);
+    a batch (`xp=ARRAY_MATH`), or USV_NATIVE=0, runs the Python reference.
+    """
+    args = (Gains(**vessel.gains), vessel.limits, scenario.model, controller_config(scenario, lvtd),
+            scenario.control_period)
+    if xp is SCALAR_MATH and native_lib() is not None:
+        return NativeDSSMCController(*args)
+    return DSSMCController(*args, xp)
 
 
 class LeaderControl:

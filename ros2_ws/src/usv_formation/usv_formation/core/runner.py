@@ -43,27 +43,30 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
     followers = [FollowerControl(scenario, v, use_lvtd) for v in scenario.followers]
     n, K, h = plant.n, scenario.steps if steps is None else steps, scenario.control_period
     log = np.zeros((K, n, len(SERIES)))
-    tau = np.zeros((n, 2))
     c_xd, c_tau, c_dhat, c_d, c_err = 6, 8, 10, 13, 16
+    # per step: true state, true disturbance, applied command, and (x_d, y_d, d_hat) per vessel
+    states, dists, applied, extra = [], [], [], []
+    tau = np.zeros((n, 2))
     for k in range(K):
         t = k * h
         measured = plant.measure()
-        log[k, :, :6] = plant.x
-        log[k, :, c_d:c_d + 3] = plant.true_disturbance()
+        states.append(plant.x.copy())
+        dists.append(plant.true_disturbance())
         s0 = as_measured(measured[0])
         tau[0], ref, lstate = leader.step(t, s0)
+        extra.append((ref.x, ref.y, *leader.controller.d_hat))
         # the followers receive the leader's heading through a quaternion, as over ROS
         lstate = lstate._replace(psi=heading_roundtrip(lstate.psi))
-        refs = [ref]
-        terms = [leader.controller.terms]
         for i, f in enumerate(followers, start=1):
             tau[i], rf = f.step(as_measured(measured[i]), lstate)
-            refs.append(rf)
-            terms.append(f.controller.terms)
-        for i in range(n):
-            log[k, i, c_xd:c_xd + 2] = refs[i].x, refs[i].y
-            log[k, i, c_dhat:c_dhat + 3] = terms[i]["d_hat_u"], terms[i]["d_hat_v"], terms[i]["d_hat_r"]
-        log[k, :, c_tau:c_tau + 2] = plant.step(tau)
+            extra.append((rf.x, rf.y, *f.controller.d_hat))
+        applied.append(plant.step(tau))
+    if K:
+        log[:, :, :6] = states
+        log[:, :, c_d:c_d + 3] = dists
+        log[:, :, c_tau:c_tau + 2] = applied
+        log[:, :, c_xd:c_xd + 2] = np.reshape(extra, (K, n, 5))[:, :, :2]
+        log[:, :, c_dhat:c_dhat + 3] = np.reshape(extra, (K, n, 5))[:, :, 2:]
     log[:, :, c_err] = np.hypot(log[:, :, 0] - log[:, :, c_xd], log[:, :, 1] - log[:, :, c_xd + 1])
     acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
                              h, scenario.band_m)

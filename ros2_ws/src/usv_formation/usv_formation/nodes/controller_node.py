@@ -12,7 +12,6 @@ older than the last one means the simulator restarted, and the controller resets
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -118,8 +117,6 @@ class ControllerNode(Node):
                     return SetParametersResult(successful=False, reason=reason)
                 changes[prm.name] = value
         if changes:
-            c = self.controller
-            c.g = dataclasses.replace(c.g, **changes)
-            c.filter_u.T, c.filter_p.T = c.g.T1, c.g.T2
+            self.controller.set_gains(**changes)
             self.get_logger().info("gains changed: " + ", ".join(f"{k}={v:g}" for k, v in changes.items()))
         return SetParametersResult(successful=True)

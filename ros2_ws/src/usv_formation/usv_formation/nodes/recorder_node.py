@@ -16,6 +16,11 @@ Lock-step protocol with the simulator, so that nothing is lost:
     simulator waits for it.  The wait is for the other side: a subscription sees
     its publisher matched before that publisher has matched it, and a publisher
     sends only to the subscriptions it has matched;
+  * every 0.05 s it publishes `/recorder/progress` (UInt64): the newest stamp it has
+    written [ns of sim time].  The simulator holds its next step while the recorder
+    is more than `recorder_max_lag_steps` behind, so a recorder starved of CPU (a
+    loaded machine, `nice`) falls behind at most that far, well inside the
+    publishers' 1000-sample history: it is never overrun;
   * a repeat of the previous message on a topic (the simulator's retry) is dropped,
     so per-step topics hold exactly one message per step;
   * when `/simulator/done` (latched, the step count) arrives it waits until every
@@ -117,6 +122,7 @@ class RecorderNode(Node):
         for topic, type_name in self.topics.items():
             self._subscribe(topic, type_name, RECORD_QOS)
         self.ready_pub = self.create_publisher(Bool, "/recorder/ready", LATCHED)
+        self.progress_pub = self.create_publisher(UInt64, "/recorder/progress", 10)
         self.create_subscription(UInt64, "/simulator/done", self._on_done, LATCHED)
         self.ready = False
         self.matched_since: float | None = None
@@ -175,6 +181,8 @@ class RecorderNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        if self.ready:
+            self.progress_pub.publish(UInt64(data=int(self.sim_now)))
         if not self.ready:
             if not all(s.get_publisher_count() >= 1 for t, s in self.subs.items() if t in self.topics and s):
                 self.matched_since = None

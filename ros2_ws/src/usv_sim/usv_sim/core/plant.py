@@ -6,12 +6,19 @@ their true (possibly perturbed) parameters, their disturbances and actuators.
 period (zero-order hold) and integrates eq. (1)-(3) with RK4 sub-steps.
 
 Both the headless runner and the ROS simulator node drive this same class.
+The step runs in C when the compiled kernel is available (`plant_native.c`, see
+native.py): the same operations in the same order, so the same numbers bit for bit;
+the numpy code below is the reference, and what runs with USV_NATIVE=0.
 """
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from . import native
 
 from .actuator import ActuatorLimits, limit_command
 from .disturbance import FleetDisturbance
@@ -29,6 +36,23 @@ class DivergenceError(RuntimeError):
 
 # Divergence bounds on |state|: far outside anything a converging run visits.
 STATE_BOUNDS = np.array([1e6, 1e6, 1e6, 50.0, 50.0, 50.0])
+
+_C_SOURCE = Path(__file__).resolve().parent / "plant_native.c"
+
+
+def _native_lib():
+    """The compiled plant kernel with its signatures, or None (Python reference)."""
+    lib = native.load(_C_SOURCE)
+    if lib is not None and not hasattr(lib, "_usv_typed"):
+        p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+        lib.usv_plant_step.argtypes = [i, i, i, d, d] + [p] * 10
+        lib.usv_plant_step.restype = i
+        lib.usv_apply_limits.argtypes = [i, d, p, p, p, p]
+        lib.usv_apply_limits.restype = None
+        lib.usv_disturbance.argtypes = [i, i, d, p, p, p, p, p]
+        lib.usv_disturbance.restype = None
+        lib._usv_typed = True
+    return lib
 
 
 @dataclass
@@ -54,7 +78,7 @@ class FleetPlant:
     def __init__(self, names: list[str], x0: np.ndarray, params: list[VesselParams],
                  limits: list[ActuatorLimits], disturbance: FleetDisturbance,
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
-                 noise_seed: int = 0):
+                 noise_seed: int = 0, use_native: bool | None = None):
         self.names = list(names)
         self.n = len(self.names)
         self.x = np.array(x0, float).reshape(self.n, 6)
@@ -68,15 +92,81 @@ class FleetPlant:
         self.k = 0                           # step index: t = k * dt
         self.noise = noise or MeasurementNoise()
         self._noise_std = self.noise.std()
+        self._noisy = self.noise.any()
         self._rng = np.random.default_rng(noise_seed)
+        lib = _native_lib() if use_native is not False else None
+        if use_native and lib is None:
+            raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
+        if disturbance.amplitude.shape[-1] >= 8:
+            lib = None      # numpy regroups sums of 8 terms or more; the C sums in order
+        self._lib = lib
+        self.backend = native.backend_name(lib)
+        if lib is not None:
+            self._setup_native()
+
+    # The C step reads copies of these; setting one (a test breaking a hull) refreshes them.
+    @property
+    def params(self) -> VesselParams:
+        """True parameters, fields of shape (n,)."""
+        return self._params
+
+    @params.setter
+    def params(self, value: VesselParams) -> None:
+        self._params = value
+        self._refresh_native()
+
+    @property
+    def limits(self) -> ActuatorLimits:
+        """Actuator limits, fields of shape (n,)."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, value: ActuatorLimits) -> None:
+        self._limits = value
+        self._refresh_native()
+
+    @property
+    def disturbance(self) -> FleetDisturbance:
+        return self._disturbance
+
+    @disturbance.setter
+    def disturbance(self, value: FleetDisturbance) -> None:
+        self._disturbance = value
+        self._refresh_native()
+
+    def _refresh_native(self) -> None:
+        if getattr(self, "_lib", None) is None:
+            return
+        if self._disturbance.amplitude.shape[-1] >= 8:
+            self._lib, self.backend = None, "python"     # see __init__
+        else:
+            self._setup_native()
+
+    def _setup_native(self) -> None:
+        """Contiguous buffers for the C step, and their addresses (redone when an input is replaced)."""
+        p, dist, lim, n = self.params, self.disturbance, self.limits, self.n
+        names = ("m11", "m22", "m33", "d11", "d11_abs", "d22", "d22_abs", "d33", "d33_abs")
+        params = np.stack([np.broadcast_to(np.asarray(getattr(p, f), float), (n,)) for f in names], axis=1)
+        limits = np.stack([lim.tau_u_max, lim.tau_r_max, lim.dtau_u_max, lim.dtau_r_max], axis=1)
+        consts = [params, limits, dist.bias, dist.amplitude, dist.omega, dist.phase, STATE_BOUNDS]
+        self._c_const = [np.ascontiguousarray(a, float) for a in consts]
+        self._c_K = self._c_const[3].shape[-1]
+        # x in, x out, command, previous command, applied command, disturbance, scratch
+        self._c_buf = [np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 2)), np.zeros((n, 2)),
+                       np.zeros((n, 2)), np.zeros((n, 3)), np.zeros(33 * n)]
+        self._c_addr = [a.ctypes.data for a in self._c_const + self._c_buf]
 
     def true_disturbance(self) -> np.ndarray:
         """d(t_k) for every vessel, shape (n, 3)."""
-        return self.disturbance.value(self.t)
+        if self._lib is None:
+            return self.disturbance.value(self.t)
+        _, _, bias, amp, omega, phase, _, _, _, _, _, _, d, _ = self._c_addr
+        self._lib.usv_disturbance(self.n, self._c_K, self.t, bias, amp, omega, phase, d)
+        return self._c_buf[5].copy()
 
     def measure(self) -> np.ndarray:
         """The state the controllers see at t_k: true state plus seeded noise, shape (n, 6)."""
-        if not self.noise.any():
+        if not self._noisy:
             return self.x.copy()
         return self.x + self._rng.standard_normal(self.x.shape) * self._noise_std
 
@@ -86,6 +176,12 @@ class FleetPlant:
         A non-finite command is rejected: that axis gives zero thrust at once (a safety
         cut-off, not rate-limited).
         """
+        if self._lib is not None:
+            _, limits, _, _, _, _, _, _, _, cmd, prev, out, _, _ = self._c_addr
+            self._c_buf[2][:] = tau_cmd
+            self._c_buf[3][:] = self.tau
+            self._lib.usv_apply_limits(self.n, self.dt, cmd, prev, limits, out)
+            return self._c_buf[4].copy()
         bad = ~np.isfinite(tau_cmd)
         tau_cmd = np.where(bad, 0.0, tau_cmd)
         tu, tr = limit_command(tau_cmd[:, 0], tau_cmd[:, 1], self.tau[:, 0], self.tau[:, 1],
@@ -95,6 +191,8 @@ class FleetPlant:
     def step(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Apply the commands (n, 2) over [t_k, t_k + dt); returns the applied commands."""
         self.tau = self.apply_limits(np.asarray(tau_cmd, float).reshape(self.n, 2))
+        if self._lib is not None:
+            return self._step_native()
         h = self.dt / self.substeps
         x, t = self.x, self.t
         for _ in range(self.substeps):
@@ -103,6 +201,21 @@ class FleetPlant:
         self.k += 1
         self.t = self.k * self.dt
         self._check(x)
+        self.x = x
+        return self.tau
+
+    def _step_native(self) -> np.ndarray:
+        params, _, bias, amp, omega, phase, bounds, x_in, x_out, _, _, tau, _, work = self._c_addr
+        self._c_buf[0][:] = self.x
+        self._c_buf[4][:] = self.tau
+        bad = self._lib.usv_plant_step(self.n, self._c_K, self.substeps, self.t, self.dt, x_in, tau, params,
+                                       bias, amp, omega, phase, bounds, work, x_out)
+        x = self._c_buf[1].copy()
+        self.k += 1
+        self.t = self.k * self.dt
+        if bad >= 0:
+            i, j = divmod(bad, 6)
+            raise DivergenceError(self.names[i], STATE_NAMES[j], float(x[i, j]), self.k, STATE_BOUNDS[j])
         self.x = x
         return self.tau
 

@@ -84,6 +84,6 @@ def as_measured(state_row) -> tuple[float, ...]:
     The ROS simulator publishes the quaternion and controllers decode it; the
     headless runner passes states through here so both see bit-identical numbers.
     """
-    s = [float(v) for v in state_row]
+    s = state_row.tolist() if isinstance(state_row, np.ndarray) else [float(v) for v in state_row]
     s[PSI] = heading_roundtrip(s[PSI])
     return tuple(s)

@@ -53,7 +53,9 @@ class StepClock:
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def step_of(self, stamp: Time) -> int:
-        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        return self.step_of_ns(stamp.sec * 1_000_000_000 + stamp.nanosec)
+
+    def step_of_ns(self, ns: int) -> int:
         return (ns + self.dt_ns // 2) // self.dt_ns
 
     def time(self, k: int) -> float:

@@ -90,6 +90,9 @@ class SimulatorNode(Node):
         self.clock_every = p.declare("clock_every_steps", 10, "publish /clock every this many steps "
                                      "(nodes compute from message stamps; /clock only drives ROS time)", 1, 1000000)
         self.wait_for_recorder = p.declare("wait_for_recorder", False, "wait for /recorder/ready before step 0")
+        self.recorder_max_lag = p.declare("recorder_max_lag_steps", 300, "lock-step with a recorder: hold the next "
+                                          "step while /recorder/progress is more than this many steps behind "
+                                          "(below the publishers' 1000-sample history)", 1, 900)
         p.check_overrides()
 
         self.plant = build_plant(s)
@@ -106,8 +109,12 @@ class SimulatorNode(Node):
         self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", PUBLISH_QOS)
         self.done_pub = self.create_publisher(UInt64, "/simulator/done", LATCHED)
         self.recorder_ready = not self.wait_for_recorder
+        self.recorder_k = 0                          # the newest step the recorder has written
+        self._held_since: float | None = None        # wall time the simulator began to wait for it
+        self.held_s = 0.0
         if self.wait_for_recorder:
             self.create_subscription(Bool, "/recorder/ready", self._on_recorder_ready, LATCHED)
+            self.progress_sub = self.create_subscription(UInt64, "/recorder/progress", self._on_recorder_progress, 10)
         self.cmd_subs = []
         for i, nm in enumerate(self.names):
             self.cmd_subs.append(self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench",
@@ -151,6 +158,24 @@ class SimulatorNode(Node):
     # --- start-up ----------------------------------------------------------------
     def _on_recorder_ready(self, m: Bool) -> None:
         self.recorder_ready = bool(m.data)
+
+    def _on_recorder_progress(self, m: UInt64) -> None:
+        self.recorder_k = self.clock.step_of_ns(m.data)
+        if self._held_since is not None and not self._recorder_behind():
+            self._release_hold()
+
+    def _recorder_behind(self) -> bool:
+        return self.wait_for_recorder and not self.realtime and self.k - self.recorder_k > self.recorder_max_lag
+
+    def _release_hold(self) -> None:
+        """Publish the held step; the hold is not held against the vessels' step timeouts."""
+        held = time.monotonic() - self._held_since
+        self._held_since = None
+        self.held_s += held
+        self._step_wall += held
+        self._last_publish_wall += held
+        self.last_heard += held
+        self._publish_step(range(len(self.names)))
 
     def _on_fleet_members(self, m: Int32MultiArray) -> None:
         idx = [int(i) for i in m.data]
@@ -295,6 +320,7 @@ class SimulatorNode(Node):
             self._finish(exit_code=3)
             return
         self.acc.add(err, applied, missing)
+        # step k's record goes out before step k+1: a split bag cuts files at step boundaries
         stamp = self.clock.stamp(self.k)
         for i, pub in enumerate(self.applied_pubs):
             if pub.get_subscription_count():
@@ -309,7 +335,13 @@ class SimulatorNode(Node):
         if self.k >= self.steps:
             self._finish()
         elif not self.realtime:
-            self._publish_step(range(len(self.names)))
+            if self._recorder_behind():
+                # the recorder is starved: wait for it rather than let it lose messages
+                self._held_since = time.monotonic()
+                self.get_logger().info(f"step {self.k}: waiting for the recorder (at step {self.recorder_k})",
+                                       throttle_duration_sec=5.0)
+            else:
+                self._publish_step(range(len(self.names)))
 
     def _realtime_tick(self) -> None:
         if self.phase != "running":
@@ -354,6 +386,12 @@ class SimulatorNode(Node):
             self.get_logger().info(f"t = {t:.1f} / {self.steps * self.scenario.control_period:g} s, "
                                    f"real-time factor {t / max(now - self._t0_wall, 1e-9):.1f}")
         if self.realtime:
+            return
+        if self._held_since is not None:
+            if self.progress_sub.get_publisher_count() == 0:
+                self.get_logger().error("the recorder is gone: not waiting for it any more")
+                self.wait_for_recorder = False
+                self._release_hold()
             return
         skipped = self._skipped()
         waiting = ~(self._answered() | skipped)
@@ -403,10 +441,11 @@ class SimulatorNode(Node):
                 Path(self.metrics_path).with_name("run_info.json").write_text(json.dumps({
                     "mode": "realtime" if self.realtime else "lockstep", "steps": self.k,
                     "sim_time_s": sim_t, "wall_time_s": wall, "real_time_factor": sim_t / max(wall, 1e-9),
-                    "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
+                    "recorder_wait_s": self.held_s, "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
             missed = {k: v for k, v in metrics["missed_steps"].items() if v}
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
                                    f"({sim_t / max(wall, 1e-9):.1f}x real time)"
+                                   + (f", {self.held_s:.1f} s of it waiting for the recorder" if self.held_s else "")
                                    + (f"; DEGRADED, missed steps {missed}" if missed else ""))
         self.done_pub.publish(UInt64(data=self.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit

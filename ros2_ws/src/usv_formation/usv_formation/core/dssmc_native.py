@@ -1,0 +1,119 @@
+"""The DSSMC of dssmc.py with its control period computed in C (`dssmc_native.c`).
+
+Same interface as `DSSMCController` for one vessel (scalars): `step`, `reset`,
+`terms`, `model_acceleration`, `set_gains`, and the parameters `g`, `lim`, `p`,
+`cfg`, `dt`.  The C does the Python reference's operations in the same order, so
+the commands and terms are equal bit for bit (tests/test_native.py); the state
+lives in a flat array instead of the observer, filter and LVTD objects.
+`make_controller` (formation.py) picks this class when the kernel is available
+(usv_sim/core/native.py, `USV_NATIVE`).
+"""
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from usv_sim.core import native
+from usv_sim.core.actuator import ActuatorLimits
+from usv_sim.core.model import VesselParams, body_acceleration
+
+from .dssmc import GAIN_NAMES, ControllerConfig, Gains
+from .lvtd import TrackingDifferentiator
+from .observer import DisturbanceObserver
+
+_C_SOURCE = Path(__file__).resolve().parent / "dssmc_native.c"
+
+# the order of the C's `terms` enum, and of the dict DSSMCController.step builds
+TERM_ORDER = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p",
+              "X_p_dot", "v_dot", "v_ddot", "r_dot_d", "d_hat_u", "d_hat_v", "d_hat_r", "tau_u_raw",
+              "tau_r_raw")
+
+
+def native_lib():
+    """The compiled DSSMC kernel with its signatures, or None (Python reference)."""
+    lib = native.load(_C_SOURCE)
+    if lib is not None and not hasattr(lib, "_usv_typed"):
+        lib.usv_dssmc_step.argtypes = [ctypes.c_void_p] * 6
+        lib.usv_dssmc_step.restype = None
+        lib.usv_dssmc_sizes.argtypes = [ctypes.c_int]
+        lib.usv_dssmc_sizes.restype = ctypes.c_int
+        lib._usv_typed = True
+    return lib
+
+
+class NativeDSSMCController:
+    """DSSMC for one vessel, eq. (14)-(36); see dssmc.DSSMCController for the maths."""
+
+    def __init__(self, gains: Gains, limits: ActuatorLimits, model: VesselParams,
+                 config: ControllerConfig, dt: float, lib=None):
+        self._lib = lib or native_lib()
+        if self._lib is None:
+            raise native.NativeBuildError("NativeDSSMCController: the compiled kernel is switched off (USV_NATIVE)")
+        self.g, self.lim, self.p, self.cfg, self.dt = gains, limits, model, config, float(dt)
+        # the same checks and derived constants as the Python blocks
+        obs = DisturbanceObserver(model, config.observer_bandwidth, dt)
+        if config.use_lvtd:
+            TrackingDifferentiator(config.lvtd_rr, dt)
+        self._obs_constants = (*obs.L_d, *obs.decay)
+        n_cfg, n_st, n_terms = (self._lib.usv_dssmc_sizes(i) for i in range(3))
+        self._cfg = np.zeros(n_cfg)
+        self._st = np.zeros(n_st)
+        self._terms = np.zeros(n_terms)
+        self._io = np.zeros(14)                  # state (6), reference (6), command (2)
+        self._write_config()
+        self._addr = [a.ctypes.data for a in (self._cfg, self._st)]
+        io = self._io.ctypes.data
+        self._addr += [io, io + 6 * 8, io + 12 * 8, self._terms.ctypes.data]
+
+    def set_gains(self, **changes) -> None:
+        """Change gains between periods (the ROS nodes' parameters); state is kept."""
+        self.g = dataclasses.replace(self.g, **changes)
+        self._write_config()
+
+    def _write_config(self) -> None:
+        g, lim, p, cfg = self.g, self.lim, self.p, self.cfg
+        self._cfg[:] = ([getattr(g, n) for n in GAIN_NAMES]
+                        + [lim.tau_u_max, lim.tau_r_max, lim.dtau_u_max, lim.dtau_r_max]
+                        + [p.m11, p.m22, p.m33, p.d11, p.d11_abs, p.d22, p.d22_abs, p.d33, p.d33_abs]
+                        + list(self._obs_constants)
+                        + [self.dt, cfg.lvtd_rr, float(cfg.use_lvtd), cfg.alpha_u_min,
+                           float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot)])
+
+    @property
+    def _started(self) -> bool:
+        return bool(self._st[0])
+
+    @_started.setter
+    def _started(self, value: bool) -> None:
+        self._st[0] = 1.0 if value else 0.0
+
+    def reset(self) -> None:
+        """Forget all internal state; the next `step` re-initialises from its measurement."""
+        self._st[:] = 0.0
+
+    @property
+    def terms(self) -> dict[str, float]:
+        """The inner terms of the last step, by name (as DSSMCController.terms)."""
+        return dict(zip(TERM_ORDER, self._terms.tolist()))
+
+    @property
+    def d_hat(self) -> tuple[float, float, float]:
+        """The disturbance estimate of the last step [N, N, N m] (eq. 9)."""
+        return tuple(self._terms[15:18].tolist())
+
+    def step(self, state, ref) -> tuple[float, float]:
+        """One control period.  state = (x, y, psi, u, v, r) measured; returns (tau_u, tau_r)."""
+        io = self._io
+        io[0:6] = state
+        io[6:12] = ref
+        self._lib.usv_dssmc_step(*self._addr)
+        return float(io[12]), float(io[13])
+
+    def model_acceleration(self, state, tau):
+        """[u', v', r'] from the vessel's own model, command and estimate (eq. 3), as dssmc.py."""
+        x, y, psi, u, v, r = state
+        d_u, d_v, d_r = self._terms[15:18].tolist()
+        return body_acceleration(u, v, r, tau[0], tau[1], d_u, d_v, d_r, self.p)
