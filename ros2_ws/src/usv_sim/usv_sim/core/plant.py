@@ -148,21 +148,23 @@ class FleetPlant:
         names = ("m11", "m22", "m33", "d11", "d11_abs", "d22", "d22_abs", "d33", "d33_abs")
         params = np.stack([np.broadcast_to(np.asarray(getattr(p, f), float), (n,)) for f in names], axis=1)
         limits = np.stack([lim.tau_u_max, lim.tau_r_max, lim.dtau_u_max, lim.dtau_r_max], axis=1)
-        consts = [params, limits, dist.bias, dist.amplitude, dist.omega, dist.phase, STATE_BOUNDS]
-        self._c_const = [np.ascontiguousarray(a, float) for a in consts]
-        self._c_K = self._c_const[3].shape[-1]
-        # x in, x out, command, previous command, applied command, disturbance, scratch
-        self._c_buf = [np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 2)), np.zeros((n, 2)),
-                       np.zeros((n, 2)), np.zeros((n, 3)), np.zeros(33 * n)]
-        self._c_addr = [a.ctypes.data for a in self._c_const + self._c_buf]
+        arrays = dict(params=params, limits=limits, bias=dist.bias, amp=dist.amplitude, omega=dist.omega,
+                      phase=dist.phase, bounds=STATE_BOUNDS,
+                      # written per call: state in and out, command, previous and applied
+                      # command, disturbance, the C's scratch
+                      x_in=np.zeros((n, 6)), x_out=np.zeros((n, 6)), cmd=np.zeros((n, 2)),
+                      prev=np.zeros((n, 2)), applied=np.zeros((n, 2)), d=np.zeros((n, 3)), work=np.zeros(33 * n))
+        self._c = {k: np.ascontiguousarray(a, float) for k, a in arrays.items()}
+        self._c_at = {k: a.ctypes.data for k, a in self._c.items()}     # addresses for ctypes
+        self._c_K = self._c["amp"].shape[-1]
 
     def true_disturbance(self) -> np.ndarray:
         """d(t_k) for every vessel, shape (n, 3)."""
         if self._lib is None:
             return self.disturbance.value(self.t)
-        _, _, bias, amp, omega, phase, _, _, _, _, _, _, d, _ = self._c_addr
-        self._lib.usv_disturbance(self.n, self._c_K, self.t, bias, amp, omega, phase, d)
-        return self._c_buf[5].copy()
+        a = self._c_at
+        self._lib.usv_disturbance(self.n, self._c_K, self.t, a["bias"], a["amp"], a["omega"], a["phase"], a["d"])
+        return self._c["d"].copy()
 
     def measure(self) -> np.ndarray:
         """The state the controllers see at t_k: true state plus seeded noise, shape (n, 6)."""
@@ -177,11 +179,11 @@ class FleetPlant:
         cut-off, not rate-limited).
         """
         if self._lib is not None:
-            _, limits, _, _, _, _, _, _, _, cmd, prev, out, _, _ = self._c_addr
-            self._c_buf[2][:] = tau_cmd
-            self._c_buf[3][:] = self.tau
-            self._lib.usv_apply_limits(self.n, self.dt, cmd, prev, limits, out)
-            return self._c_buf[4].copy()
+            a = self._c_at
+            self._c["cmd"][:] = tau_cmd
+            self._c["prev"][:] = self.tau
+            self._lib.usv_apply_limits(self.n, self.dt, a["cmd"], a["prev"], a["limits"], a["applied"])
+            return self._c["applied"].copy()
         bad = ~np.isfinite(tau_cmd)
         tau_cmd = np.where(bad, 0.0, tau_cmd)
         tu, tr = limit_command(tau_cmd[:, 0], tau_cmd[:, 1], self.tau[:, 0], self.tau[:, 1],
@@ -205,12 +207,13 @@ class FleetPlant:
         return self.tau
 
     def _step_native(self) -> np.ndarray:
-        params, _, bias, amp, omega, phase, bounds, x_in, x_out, _, _, tau, _, work = self._c_addr
-        self._c_buf[0][:] = self.x
-        self._c_buf[4][:] = self.tau
-        bad = self._lib.usv_plant_step(self.n, self._c_K, self.substeps, self.t, self.dt, x_in, tau, params,
-                                       bias, amp, omega, phase, bounds, work, x_out)
-        x = self._c_buf[1].copy()
+        a = self._c_at
+        self._c["x_in"][:] = self.x
+        self._c["applied"][:] = self.tau
+        bad = self._lib.usv_plant_step(self.n, self._c_K, self.substeps, self.t, self.dt, a["x_in"], a["applied"],
+                                       a["params"], a["bias"], a["amp"], a["omega"], a["phase"], a["bounds"],
+                                       a["work"], a["x_out"])
+        x = self._c["x_out"].copy()
         self.k += 1
         self.t = self.k * self.dt
         if bad >= 0:
