@@ -31,9 +31,9 @@ LIM = ActuatorLimits(30.0, 10.0, 150.0, 100.0)
 def _fresh_native(monkeypatch):
     """Each test chooses USV_NATIVE itself; forget libraries loaded under another setting."""
     monkeypatch.delenv("USV_NATIVE", raising=False)
-    native._loaded.clear()
+    native.forget()
     yield
-    native._loaded.clear()
+    native.forget()
 
 
 def _random_fleet(n, k_terms, rng, substeps=1):
@@ -122,7 +122,7 @@ def test_headless_run_equals_python_reference(name, lvtd, monkeypatch, repo):
     assert isinstance(make_controller(scenario, scenario.leader), NativeDSSMCController)
     fast = run_headless(scenario, lvtd, steps=3000)
     monkeypatch.setenv("USV_NATIVE", "off")
-    native._loaded.clear()
+    native.forget()
     assert build_plant(scenario).backend == "python"
     assert type(make_controller(scenario, scenario.leader)) is DSSMCController
     ref = run_headless(scenario, lvtd, steps=3000)
@@ -140,13 +140,13 @@ def test_native_mode_errors_are_clear(monkeypatch, tmp_path):
     monkeypatch.setenv("USV_NATIVE", "auto")
     with pytest.warns(RuntimeWarning, match="running the Python reference instead"):
         assert dssmc_native.native_lib() is None
-    native._loaded.clear()
+    native.forget()
     monkeypatch.setenv("USV_NATIVE", "on")
     with pytest.raises(native.NativeBuildError, match=r"dssmc_native\.c: false failed"):
         dssmc_native.native_lib()
     with pytest.raises(native.NativeBuildError, match="switched off"):
         monkeypatch.setenv("USV_NATIVE", "off")
-        native._loaded.clear()
+        native.forget()
         NativeDSSMCController(Gains(), LIM, P, ControllerConfig(), 0.01)
 
 
@@ -156,6 +156,6 @@ def test_compiled_library_is_cached_by_source_hash(monkeypatch, tmp_path):
     assert dssmc_native.native_lib() is not None
     built = sorted(p.name for p in tmp_path.iterdir())
     assert len(built) == 1 and built[0].startswith("dssmc_native-") and built[0].endswith(".so")
-    native._loaded.clear()
+    native.forget()
     monkeypatch.setenv("CC", "false")        # a second load compiles nothing
     assert dssmc_native.native_lib() is not None

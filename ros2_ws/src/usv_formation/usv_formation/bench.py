@@ -55,16 +55,10 @@ def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
 def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
     """Real-time factor of one headless run; kernels 'off' runs the Python reference."""
     s = load_scenario(scenario_path)
-    saved = os.environ.get("USV_NATIVE")
-    os.environ["USV_NATIVE"] = kernels
-    native._loaded.clear()
-    try:
+    with native.forced(kernels):
         t0 = time.perf_counter()
         run_headless(s)
         return s.duration / (time.perf_counter() - t0)
-    finally:
-        os.environ.pop("USV_NATIVE") if saved is None else os.environ.__setitem__("USV_NATIVE", saved)
-        native._loaded.clear()
 
 
 def median(xs: list[float]) -> float:

@@ -264,5 +264,4 @@ class DSSMCController:
         Uses the estimate computed at the start of the last `step`.
         """
         x, y, psi, u, v, r = state
-        t = self.terms
-        return body_acceleration(u, v, r, tau[0], tau[1], t["d_hat_u"], t["d_hat_v"], t["d_hat_r"], self.p)
+        return body_acceleration(u, v, r, tau[0], tau[1], *self.d_hat, self.p)

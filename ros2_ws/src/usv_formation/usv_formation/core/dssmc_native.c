@@ -62,18 +62,19 @@ static void alpha_and_p(const double *c, const double *s_, const double *ref,
 {
     double x = s_[0], y = s_[1], psi = s_[2], u = s_[3], v = s_[4];
     double cs = cos(psi), sn = sin(psi);
-    double xe = x - ref[0], ye = y - ref[1];
-    double W = sqrt(xe * xe + ye * ye + c[CW]);
+    double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
+    double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
     double A = ref[2] - c[K1] * xe / W;
     double B = ref[3] - c[K2] * ye / W;
-    *alpha_u = cs * A + sn * B;
+    *alpha_u = cs * A + sn * B;                              /* eq. (18): R(psi)^T [A, B] */
     *alpha_v = -sn * A + cs * B;
-    double xe_dot = u * cs - v * sn - ref[2];
+    double xe_dot = u * cs - v * sn - ref[2];                /* eq. (15) */
     double ye_dot = u * sn + v * cs - ref[3];
     double W1 = 1.0 / W, W3 = 1.0 / (W * W * W);
+    /* eq. (27)/(28), bracket derivatives with x''_fd / y''_fd (corrected) */
     double A_dot = ref[4] - c[K1] * (W1 - W3 * xe * xe) * xe_dot + c[K1] * W3 * xe * ye * ye_dot;
     double B_dot = ref[5] - c[K2] * (W1 - W3 * ye * ye) * ye_dot + c[K2] * W3 * xe * ye * xe_dot;
-    *p = -A_dot * sn + B_dot * cs;
+    *p = -A_dot * sn + B_dot * cs;                           /* eq. (28) */
 }
 
 static double clip(double a, double lo, double hi) { return a < lo ? lo : a > hi ? hi : a; }
@@ -128,6 +129,7 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
         double n1[3];
         observer_n(c, u, v, r, st[P_TAU_U], st[P_TAU_R], n1);
         for (int i = 0; i < 3; i++) {
+            /* eq. (9), line 2: zero-order-hold solution over one period */
             double w = c[LD_U + i] * M[i] * st[P_U + i] + 0.5 * (st[N0_U + i] + n1[i]);
             st[Z_U + i] = -w + (st[Z_U + i] + w) * c[DECAY_U + i];
         }
@@ -135,7 +137,7 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
     }
     double d_hat[3];
     for (int i = 0; i < 3; i++)
-        d_hat[i] = st[Z_U + i] + c[LD_U + i] * M[i] * vel[i];
+        d_hat[i] = st[Z_U + i] + c[LD_U + i] * M[i] * vel[i];   /* eq. (9), line 1 */
     double d_hat_u = d_hat[0], d_hat_v = d_hat[1], d_hat_r = d_hat[2];
 
     double alpha_u, alpha_v, p;
@@ -143,22 +145,23 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
     double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
 
     /* surge: eq. (21)-(22), (19), (24) */
-    filter_step(c[T1], dt, st, XU, alpha_u);
+    filter_step(c[T1], dt, st, XU, alpha_u);                 /* eq. (21)-(22) */
     double X_u = st[XU], X_u_dot = st[XU_DOT];
     double u_e = u - alpha_u;
-    double s1 = u_e + c[LAMBDA1] * st[INT_UE];
+    double s1 = u_e + c[LAMBDA1] * st[INT_UE];               /* eq. (19) */
     double d1 = c[D11] + c[D11_ABS] * fabs(u), d3 = c[D33] + c[D33_ABS] * fabs(r);
+    /* eq. (24), with d_hat_u */
     double tau_u = (-d_hat_u - c[M22] * v * r + d1 * u
                     + c[M11] * (X_u_dot - c[LAMBDA1] * u_e - c[EPS1] * tanh(s1) - c[ETA1] * s1));
 
     /* yaw: eq. (29)-(31), (35), (25), (34), (36) */
-    filter_step(c[T2], dt, st, XP, p);
+    filter_step(c[T2], dt, st, XP, p);                       /* eq. (29)-(30) */
     double X_p = st[XP], X_p_dot = st[XP_DOT];
-    double alpha_v_dot = X_p - r * alpha_u;
-    double v_dot_model = sway_acceleration(c, u, v, r, d_hat_v);
+    double alpha_v_dot = X_p - r * alpha_u;                  /* eq. (31) */
+    double v_dot_model = sway_acceleration(c, u, v, r, d_hat_v);   /* eq. (3), row 5 */
     double v_dot, v_ddot;
     if (c[USE_LVTD] != 0.0) {
-        double rr = c[LVTD_RR], x1 = st[LV_X1], x2 = st[LV_X2];
+        double rr = c[LVTD_RR], x1 = st[LV_X1], x2 = st[LV_X2];     /* eq. (35) */
         st[LV_X1] = x1 + dt * x2;
         st[LV_X2] = x2 + dt * (-rr * rr * (x1 - v_dot_model) - 2.0 * rr * x2);
         v_dot = st[LV_X1];
@@ -170,10 +173,13 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
     st[V_DOT_PREV] = v_dot_model;
     double v_e = v - alpha_v;
     double v_e_dot = v_dot - alpha_v_dot;
+    /* eq. (25) */
     double s2 = v_e_dot + c[LAMBDA2] * v_e + c[LAMBDA3] * st[INT_VE];
     double alpha_u_g = fabs(alpha_u) >= c[ALPHA_U_MIN] ? alpha_u : copysign(c[ALPHA_U_MIN], alpha_u);
+    /* eq. (34), corrected, |alpha_u| floored */
     double r_dot_d = (-v_ddot + X_p_dot - r * X_u_dot - c[LAMBDA2] * v_e_dot - c[LAMBDA3] * v_e
                       - c[EPS2] * tanh(s2) - c[ETA2] * s2) / alpha_u_g;
+    /* eq. (36), corrected */
     double tau_r = -d_hat_r - (c[M11] - c[M22]) * u * v + d3 * r + c[M33] * r_dot_d;
 
     /* limits, observer, integrals */

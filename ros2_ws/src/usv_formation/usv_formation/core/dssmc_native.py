@@ -32,16 +32,14 @@ TERM_ORDER = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u",
               "tau_r_raw")
 
 
+_D_HAT = slice(TERM_ORDER.index("d_hat_u"), TERM_ORDER.index("d_hat_r") + 1)
+_SIGNATURES = {"usv_dssmc_step": (None, [ctypes.c_void_p] * 6),
+               "usv_dssmc_sizes": (ctypes.c_int, [ctypes.c_int])}
+
+
 def native_lib():
-    """The compiled DSSMC kernel with its signatures, or None (Python reference)."""
-    lib = native.load(_C_SOURCE)
-    if lib is not None and not hasattr(lib, "_usv_typed"):
-        lib.usv_dssmc_step.argtypes = [ctypes.c_void_p] * 6
-        lib.usv_dssmc_step.restype = None
-        lib.usv_dssmc_sizes.argtypes = [ctypes.c_int]
-        lib.usv_dssmc_sizes.restype = ctypes.c_int
-        lib._usv_typed = True
-    return lib
+    """The compiled DSSMC kernel, or None (Python reference)."""
+    return native.load(_C_SOURCE, _SIGNATURES)
 
 
 class NativeDSSMCController:
@@ -59,14 +57,11 @@ class NativeDSSMCController:
             TrackingDifferentiator(config.lvtd_rr, dt)
         self._obs_constants = (*obs.L_d, *obs.decay)
         n_cfg, n_st, n_terms = (self._lib.usv_dssmc_sizes(i) for i in range(3))
-        self._cfg = np.zeros(n_cfg)
-        self._st = np.zeros(n_st)
-        self._terms = np.zeros(n_terms)
-        self._io = np.zeros(14)                  # state (6), reference (6), command (2)
+        self._cfg, self._st = np.zeros(n_cfg), np.zeros(n_st)
+        self._state, self._ref, self._tau, self._terms = np.zeros(6), np.zeros(6), np.zeros(2), np.zeros(n_terms)
         self._write_config()
-        self._addr = [a.ctypes.data for a in (self._cfg, self._st)]
-        io = self._io.ctypes.data
-        self._addr += [io, io + 6 * 8, io + 12 * 8, self._terms.ctypes.data]
+        # the C's arguments, in order: (cfg, st, state, ref, tau, terms)
+        self._addr = [a.ctypes.data for a in (self._cfg, self._st, self._state, self._ref, self._tau, self._terms)]
 
     def set_gains(self, **changes) -> None:
         """Change gains between periods (the ROS nodes' parameters); state is kept."""
@@ -102,18 +97,17 @@ class NativeDSSMCController:
     @property
     def d_hat(self) -> tuple[float, float, float]:
         """The disturbance estimate of the last step [N, N, N m] (eq. 9)."""
-        return tuple(self._terms[15:18].tolist())
+        return tuple(self._terms[_D_HAT].tolist())
 
     def step(self, state, ref) -> tuple[float, float]:
         """One control period.  state = (x, y, psi, u, v, r) measured; returns (tau_u, tau_r)."""
-        io = self._io
-        io[0:6] = state
-        io[6:12] = ref
+        self._state[:] = state
+        self._ref[:] = ref
         self._lib.usv_dssmc_step(*self._addr)
-        return float(io[12]), float(io[13])
+        tau_u, tau_r = self._tau.tolist()
+        return tau_u, tau_r
 
     def model_acceleration(self, state, tau):
         """[u', v', r'] from the vessel's own model, command and estimate (eq. 3), as dssmc.py."""
         x, y, psi, u, v, r = state
-        d_u, d_v, d_r = self._terms[15:18].tolist()
-        return body_acceleration(u, v, r, tau[0], tau[1], d_u, d_v, d_r, self.p)
+        return body_acceleration(u, v, r, tau[0], tau[1], *self.d_hat, self.p)

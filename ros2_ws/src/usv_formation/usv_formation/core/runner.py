@@ -65,8 +65,9 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
         log[:, :, :6] = states
         log[:, :, c_d:c_d + 3] = dists
         log[:, :, c_tau:c_tau + 2] = applied
-        log[:, :, c_xd:c_xd + 2] = np.reshape(extra, (K, n, 5))[:, :, :2]
-        log[:, :, c_dhat:c_dhat + 3] = np.reshape(extra, (K, n, 5))[:, :, 2:]
+        extra = np.reshape(extra, (K, n, 5))
+        log[:, :, c_xd:c_xd + 2] = extra[:, :, :2]
+        log[:, :, c_dhat:c_dhat + 3] = extra[:, :, 2:]
     log[:, :, c_err] = np.hypot(log[:, :, 0] - log[:, :, c_xd], log[:, :, 1] - log[:, :, c_xd + 1])
     acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
                              h, scenario.band_m)

@@ -21,6 +21,7 @@ on one machine use the same arithmetic.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import os
@@ -85,8 +86,11 @@ def _compile(source: Path) -> Path:
     return out
 
 
-def load(source: Path) -> ctypes.CDLL | None:
-    """The compiled library of `source`, or None when USV_NATIVE says Python (or auto and it fails)."""
+def load(source: Path, signatures: dict[str, tuple]) -> ctypes.CDLL | None:
+    """The compiled library of `source`, or None when USV_NATIVE says Python (or auto and it fails).
+
+    `signatures`: function name -> (restype, [argtypes]), set once when the library loads.
+    """
     source = Path(source).resolve()
     key = str(source)
     if key in _loaded:
@@ -96,6 +100,9 @@ def load(source: Path) -> ctypes.CDLL | None:
     if m != "off":
         try:
             lib = ctypes.CDLL(str(_compile(source)))
+            for name, (restype, argtypes) in signatures.items():
+                fn = getattr(lib, name)
+                fn.restype, fn.argtypes = restype, argtypes
         except (NativeBuildError, OSError) as exc:
             if m == "on":
                 raise NativeBuildError(str(exc)) from None
@@ -107,3 +114,24 @@ def load(source: Path) -> ctypes.CDLL | None:
 
 def backend_name(lib: ctypes.CDLL | None) -> str:
     return "c" if lib is not None else "python"
+
+
+def forget() -> None:
+    """Drop the loaded libraries, so the next load reads USV_NATIVE again."""
+    _loaded.clear()
+
+
+@contextlib.contextmanager
+def forced(setting: str):
+    """Run a block with USV_NATIVE=setting ('on', 'off', 'auto'), then restore it."""
+    saved = os.environ.get("USV_NATIVE")
+    os.environ["USV_NATIVE"] = setting
+    forget()
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ["USV_NATIVE"]
+        else:
+            os.environ["USV_NATIVE"] = saved
+        forget()

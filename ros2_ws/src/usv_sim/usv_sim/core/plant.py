@@ -40,19 +40,31 @@ STATE_BOUNDS = np.array([1e6, 1e6, 1e6, 50.0, 50.0, 50.0])
 _C_SOURCE = Path(__file__).resolve().parent / "plant_native.c"
 
 
+_P, _I, _D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+_SIGNATURES = {"usv_plant_step": (_I, [_I, _I, _I, _D, _D] + [_P] * 10),
+               "usv_apply_limits": (None, [_I, _D, _P, _P, _P, _P]),
+               "usv_disturbance": (None, [_I, _I, _D, _P, _P, _P, _P, _P])}
+# numpy sums 8 terms or more pairwise, the C in order: such disturbances stay in Python
+_MAX_C_SINUSOIDS = 7
+
+
 def _native_lib():
-    """The compiled plant kernel with its signatures, or None (Python reference)."""
-    lib = native.load(_C_SOURCE)
-    if lib is not None and not hasattr(lib, "_usv_typed"):
-        p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
-        lib.usv_plant_step.argtypes = [i, i, i, d, d] + [p] * 10
-        lib.usv_plant_step.restype = i
-        lib.usv_apply_limits.argtypes = [i, d, p, p, p, p]
-        lib.usv_apply_limits.restype = None
-        lib.usv_disturbance.argtypes = [i, i, d, p, p, p, p, p]
-        lib.usv_disturbance.restype = None
-        lib._usv_typed = True
-    return lib
+    """The compiled plant kernel, or None (Python reference)."""
+    return native.load(_C_SOURCE, _SIGNATURES)
+
+
+class _CInput:
+    """A FleetPlant attribute the C step reads a copy of: setting it refreshes the copy."""
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, plant, owner=None):
+        return self if plant is None else getattr(plant, self.slot)
+
+    def __set__(self, plant, value):
+        setattr(plant, self.slot, value)
+        plant._refresh_native()
 
 
 @dataclass
@@ -75,10 +87,15 @@ class MeasurementNoise:
 class FleetPlant:
     """n vessel plants advanced in lock-step by one control period at a time."""
 
+    params = _CInput()          # true parameters, VesselParams with fields of shape (n,)
+    limits = _CInput()          # actuator limits, ActuatorLimits with fields of shape (n,)
+    disturbance = _CInput()     # FleetDisturbance
+
     def __init__(self, names: list[str], x0: np.ndarray, params: list[VesselParams],
                  limits: list[ActuatorLimits], disturbance: FleetDisturbance,
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
                  noise_seed: int = 0, use_native: bool | None = None):
+        self._lib = None                     # the C kernel, once the inputs are in
         self.names = list(names)
         self.n = len(self.names)
         self.x = np.array(x0, float).reshape(self.n, 6)
@@ -97,53 +114,25 @@ class FleetPlant:
         lib = _native_lib() if use_native is not False else None
         if use_native and lib is None:
             raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
-        if disturbance.amplitude.shape[-1] >= 8:
-            lib = None      # numpy regroups sums of 8 terms or more; the C sums in order
         self._lib = lib
-        self.backend = native.backend_name(lib)
-        if lib is not None:
-            self._setup_native()
-
-    # The C step reads copies of these; setting one (a test breaking a hull) refreshes them.
-    @property
-    def params(self) -> VesselParams:
-        """True parameters, fields of shape (n,)."""
-        return self._params
-
-    @params.setter
-    def params(self, value: VesselParams) -> None:
-        self._params = value
         self._refresh_native()
 
     @property
-    def limits(self) -> ActuatorLimits:
-        """Actuator limits, fields of shape (n,)."""
-        return self._limits
-
-    @limits.setter
-    def limits(self, value: ActuatorLimits) -> None:
-        self._limits = value
-        self._refresh_native()
-
-    @property
-    def disturbance(self) -> FleetDisturbance:
-        return self._disturbance
-
-    @disturbance.setter
-    def disturbance(self, value: FleetDisturbance) -> None:
-        self._disturbance = value
-        self._refresh_native()
+    def backend(self) -> str:
+        """'c' or 'python': what steps this plant."""
+        return native.backend_name(self._lib)
 
     def _refresh_native(self) -> None:
-        if getattr(self, "_lib", None) is None:
+        """Rebuild the C step's copies of the inputs (at start, and when one is replaced)."""
+        if self._lib is None:
             return
-        if self._disturbance.amplitude.shape[-1] >= 8:
-            self._lib, self.backend = None, "python"     # see __init__
+        if self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS:
+            self._lib = None
         else:
             self._setup_native()
 
     def _setup_native(self) -> None:
-        """Contiguous buffers for the C step, and their addresses (redone when an input is replaced)."""
+        """Contiguous buffers for the C step, and their addresses."""
         p, dist, lim, n = self.params, self.disturbance, self.limits, self.n
         names = ("m11", "m22", "m33", "d11", "d11_abs", "d22", "d22_abs", "d33", "d33_abs")
         params = np.stack([np.broadcast_to(np.asarray(getattr(p, f), float), (n,)) for f in names], axis=1)
@@ -208,8 +197,7 @@ class FleetPlant:
 
     def _step_native(self) -> np.ndarray:
         a = self._c_at
-        self._c["x_in"][:] = self.x
-        self._c["applied"][:] = self.tau
+        self._c["x_in"][:] = self.x              # "applied" holds self.tau, from apply_limits
         bad = self._lib.usv_plant_step(self.n, self._c_K, self.substeps, self.t, self.dt, a["x_in"], a["applied"],
                                        a["params"], a["bias"], a["amp"], a["omega"], a["phase"], a["bounds"],
                                        a["work"], a["x_out"])

@@ -16,7 +16,7 @@
 #include <math.h>
 #include <string.h>
 
-/* disturbance.py FleetDisturbance.value: bias + sum_k a_k sin(w_k t + phi_k).
+/* disturbance.py FleetDisturbance.value, the d of eq. (2): bias + sum_k a_k sin(w_k t + phi_k).
  * numpy sums the terms of the last axis in order (below 8 terms; its pairwise sum
  * regroups longer sums), so do the same. */
 void usv_disturbance(int n, int K, double t, const double *bias, const double *amp,

@@ -172,10 +172,14 @@ class SimulatorNode(Node):
         held = time.monotonic() - self._held_since
         self._held_since = None
         self.held_s += held
-        self._step_wall += held
-        self._last_publish_wall += held
-        self.last_heard += held
+        self._shift_deadlines(held)
         self._publish_step(range(len(self.names)))
+
+    def _shift_deadlines(self, seconds: float) -> None:
+        """Time the simulator did not step the vessels does not count against their timeouts."""
+        self._step_wall += seconds
+        self._last_publish_wall += seconds
+        self.last_heard += seconds
 
     def _on_fleet_members(self, m: Int32MultiArray) -> None:
         idx = [int(i) for i in m.data]
@@ -360,9 +364,7 @@ class SimulatorNode(Node):
         stalled, self._last_watchdog = now - self._last_watchdog, now
         if stalled > STALL_S and self.phase == "running":
             # the answers that came meanwhile are still queued: give them their time
-            self._step_wall += stalled
-            self._last_publish_wall += stalled
-            self.last_heard += stalled
+            self._shift_deadlines(stalled)
             self.get_logger().warning(f"the simulator did not run for {stalled:.1f} s: "
                                       "not counted against the vessels' step timeouts")
         if self.phase == "startup":
