@@ -16,3 +16,5 @@ export PYTHONDONTWRITEBYTECODE=1
 # Fast DDS sends from the publishing thread (no hand-over to a sender thread): faster
 # lock-step here (docs/performance.md). Set it yourself to choose otherwise.
 export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
+# Reliable writers repair lost samples within 0.1 s, not Fast DDS's 3 s (see the file).
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/scripts/fastdds_profiles.xml}"

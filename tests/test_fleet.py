@@ -6,6 +6,8 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Float64MultiArray
 
 from rosutil import private_domain
 from test_ros_graph import assert_same_metrics
@@ -27,9 +29,10 @@ def test_fleet_messages_round_trip():
 
 
 def _bad(data, offset=1):
-    m = msg.Float64MultiArray(data=[float(x) for x in data])
+    """A Float64MultiArray as rclpy serializes it (as the nodes receive it)."""
+    m = Float64MultiArray(data=[float(x) for x in data])
     m.layout.data_offset = offset
-    return m
+    return serialize_message(m)
 
 
 @pytest.mark.parametrize("m, n, expect", [

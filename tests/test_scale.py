@@ -93,10 +93,11 @@ def test_twenty_follower_v_fails_with_the_leader_yaw_acceleration_fed_forward(re
     assert m["follower_1"]["final_error_m"] < m["follower_19"]["final_error_m"]
 
 
-def test_chain_probe_steps_the_graph_messages_lock_step(monkeypatch):
+@pytest.mark.parametrize("typed", [False, True])
+def test_chain_probe_steps_the_graph_messages_lock_step(monkeypatch, typed):
     """bench's ceiling: the paper graph's messages with empty callbacks, one process per node."""
     with private_domain() as domain:
         monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-        r = chain_probe.run(followers=2, steps=300, timeout=120)
+        r = chain_probe.run(followers=2, steps=300, typed=typed, timeout=120)
     assert r["steps"] == 300 and r["wall_s"] > 0
     assert r["real_time_factor"] == pytest.approx(300 * 0.01 / r["wall_s"])

@@ -7,6 +7,8 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
+                               (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
+                               instead of the serialized messages the nodes send)
   recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2; the
                                median of PAIRS alternating recorded and unrecorded runs)
   followers_N_rtf              N followers abreast on case 2's line, multi-process, with the peak
@@ -149,6 +151,11 @@ def main(argv: list[str] | None = None) -> int:
         probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S))
         del os.environ["ROS_DOMAIN_ID"]
         res["lockstep_ceiling_rtf"], res["lockstep_ceiling_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        typed = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=True)
+        del os.environ["ROS_DOMAIN_ID"]
+        res["lockstep_ceiling_typed_rtf"] = typed["real_time_factor"]
+        res["lockstep_ceiling_typed_ms_per_step"] = typed["ms_per_step"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
         short = _short(repo, "straight_triangle", duration, tmp)
         recs, norecs = [], []
@@ -196,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nheadline: headless_rtf {res['headless_rtf']:.1f}, lockstep_inprocess_rtf "
           f"{res['lockstep_inprocess_rtf']:.1f}, lockstep_multiprocess_rtf {res['lockstep_multiprocess_rtf']:.1f}")
     print(f"\nceiling, the same graph's messages with empty callbacks: {res['lockstep_ceiling_rtf']:.1f}x "
-          f"({res['lockstep_ceiling_ms_per_step']:.2f} ms per step)")
+          f"({res['lockstep_ceiling_ms_per_step']:.2f} ms per step); with message objects "
+          f"{res['lockstep_ceiling_typed_rtf']:.1f}x ({res['lockstep_ceiling_typed_ms_per_step']:.2f} ms per step)")
     print(f"\nrecording (medians of {PAIRS} pairs): {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
           f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
           f"{res['recorder_overhead_pct']:.0f} %; through a fleet node, not recorded, "

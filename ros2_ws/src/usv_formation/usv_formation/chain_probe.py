@@ -1,6 +1,6 @@
 """The lock-step graph's messages with no work in them: how fast can rclpy go here?
 
-    python -m usv_formation.chain_probe [--followers N] [--steps K] [--executor events|single]
+    python -m usv_formation.chain_probe [--followers N] [--steps K] [--executor events|single] [--typed]
 
 starts N + 2 processes (a simulator, a leader, N followers), as run_scenario.sh
 does for a paper case with N = 2, and steps them lock-step through the same topics,
@@ -14,9 +14,12 @@ message types and QoS, with the same number of messages per step:
     simulator -> the next step, once every command and desired point has come.
 
 The callbacks only stamp and publish prebuilt messages: no controller, no plant, no
-recorder.  The real-time factor at 100 Hz (steps x 0.01 s / wall time) is the most any
-lock-step ROS run of that graph can reach on this machine with this middleware: the
-ceiling for bench.py's `lockstep_multiprocess_rtf`.  Prints one JSON line.
+recorder.  As the nodes do, it publishes serialized messages and subscribes raw
+(usv_sim.nodes.cdr); `--typed` publishes and takes message objects instead, as
+rclpy does by default, to measure what that conversion costs.  The real-time factor at
+100 Hz (steps x 0.01 s / wall time) is the most any lock-step ROS run of that graph can
+reach on this machine with this middleware: the ceiling for bench.py's
+`lockstep_multiprocess_rtf`.  Prints one JSON line.
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ import argparse
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -31,12 +35,13 @@ import time
 PERIOD_S = 0.01
 
 
-def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> int:
+def _node(role: str, name: str, names: list[str], steps: int, executor: str, typed: bool) -> int:
     import rclpy
     import rclpy.executors
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
+    from rclpy.serialization import serialize_message
     from rclpy.task import Future
     from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
@@ -46,14 +51,41 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> 
     node = Node(f"probe_{name}")
     done = Future()
 
+    def blank(cls):
+        m = cls()
+        if cls is MultiDOFJointTrajectory:
+            m.joint_names = [name]
+            m.points = [MultiDOFJointTrajectoryPoint()]
+        return m
+    prebuilt: dict = {}
+
+    def stamped(cls, ns: int):
+        """A prebuilt message of the type, stamped ns: an object (--typed) or its bytes."""
+        sec, nsec = divmod(ns, 1_000_000_000)
+        if cls not in prebuilt:
+            prebuilt[cls] = blank(cls) if typed else bytearray(serialize_message(blank(cls)))
+        if typed:
+            m = prebuilt[cls]
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            return m
+        data = prebuilt[cls]
+        struct.pack_into("<iI", data, 4, sec, nsec)        # the header's stamp, after the CDR header
+        return bytes(data)
+
+    def stamp_ns(m) -> int:
+        sec, nsec = (m.header.stamp.sec, m.header.stamp.nanosec) if typed else struct.unpack_from("<iI", m, 4)
+        return sec * 1_000_000_000 + nsec
+
+    def subscribe(cls, topic, callback):
+        return node.create_subscription(cls, topic, callback, STEP_QOS, raw=not typed)
+
     def answer_pubs(vessel):
         return (node.create_publisher(WrenchStamped, f"/{vessel}/cmd_wrench", PUBLISH_QOS),
                 node.create_publisher(PoseStamped, f"/{vessel}/desired_pose", PUBLISH_QOS))
 
-    def answer(pubs, stamp):
-        for pub, m in zip(pubs, (WrenchStamped(), PoseStamped())):
-            m.header.stamp = stamp
-            pub.publish(m)
+    def answer(pubs, ns):
+        for pub, cls in zip(pubs, (WrenchStamped, PoseStamped)):
+            pub.publish(stamped(cls, ns))
 
     if role == "simulator":
         odom = [node.create_publisher(Odometry, f"/{v}/odom", PUBLISH_QOS) for v in names]
@@ -63,12 +95,10 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> 
 
         def publish_step():
             for pub in odom:
-                m = Odometry()
-                m.header.stamp.sec, m.header.stamp.nanosec = divmod(k[0] * 10_000_000, 1_000_000_000)
-                pub.publish(m)
+                pub.publish(stamped(Odometry, k[0] * 10_000_000))
 
         def on_answer(key, m):
-            if m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec != k[0] * 10_000_000:
+            if stamp_ns(m) != k[0] * 10_000_000:
                 return
             got.add(key)
             if len(got) == 2 * len(names):
@@ -81,10 +111,8 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> 
 
         subs = []
         for v in names:
-            subs.append(node.create_subscription(WrenchStamped, f"/{v}/cmd_wrench",
-                                                 lambda m, v=v: on_answer((v, 0), m), STEP_QOS))
-            subs.append(node.create_subscription(PoseStamped, f"/{v}/desired_pose",
-                                                 lambda m, v=v: on_answer((v, 1), m), STEP_QOS))
+            subs.append(subscribe(WrenchStamped, f"/{v}/cmd_wrench", lambda m, v=v: on_answer((v, 0), m)))
+            subs.append(subscribe(PoseStamped, f"/{v}/desired_pose", lambda m, v=v: on_answer((v, 1), m)))
         matched_since = [None]
         seen = [-1]
 
@@ -115,30 +143,23 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> 
         pubs = answer_pubs(name)
 
         def on_odom(m):
-            s = MultiDOFJointTrajectory()
-            s.header.stamp = m.header.stamp
-            s.joint_names = [name]
-            s.points = [MultiDOFJointTrajectoryPoint()]
-            state_pub.publish(s)
-            answer(pubs, m.header.stamp)
-            p = PoseStamped()
-            p.header.stamp = m.header.stamp
-            pose_pub.publish(p)
-        node.create_subscription(Odometry, f"/{name}/odom", on_odom, STEP_QOS)
+            ns = stamp_ns(m)
+            state_pub.publish(stamped(MultiDOFJointTrajectory, ns))
+            answer(pubs, ns)
+            pose_pub.publish(stamped(PoseStamped, ns))
+        subscribe(Odometry, f"/{name}/odom", on_odom)
     else:
         pubs = answer_pubs(name)
         have = {}
 
         def on(kind, m):
-            stamp = m.header.stamp
-            key = stamp.sec * 1_000_000_000 + stamp.nanosec
+            key = stamp_ns(m)
             have.setdefault(key, set()).add(kind)
             if len(have[key]) == 2:
                 del have[key]
-                answer(pubs, stamp)
-        node.create_subscription(Odometry, f"/{name}/odom", lambda m: on("odom", m), STEP_QOS)
-        node.create_subscription(MultiDOFJointTrajectory, f"/{names[0]}/formation_state",
-                                 lambda m: on("leader", m), STEP_QOS)
+                answer(pubs, key)
+        subscribe(Odometry, f"/{name}/odom", lambda m: on("odom", m))
+        subscribe(MultiDOFJointTrajectory, f"/{names[0]}/formation_state", lambda m: on("leader", m))
     ex = make_executor(executor)
     ex.add_node(node)
     try:
@@ -159,12 +180,13 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str) -> 
     return 0
 
 
-def run(followers: int = 2, steps: int = 3000, executor: str = "events", timeout: float = 600.0) -> dict:
+def run(followers: int = 2, steps: int = 3000, executor: str = "events", typed: bool = False,
+        timeout: float = 600.0) -> dict:
     """Start the graph's processes, step it `steps` times, stop it; the simulator's timing."""
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))      # so that `finally` stops the others
     names = ["leader"] + [f"follower_{i}" for i in range(1, followers + 1)]
     base = [sys.executable, "-m", "usv_formation.chain_probe", "--steps", str(steps), "--executor", executor,
-            "--names", ",".join(names)]
+            "--names", ",".join(names)] + (["--typed"] if typed else [])
     others = [subprocess.Popen(base + ["--role", "leader" if i == 0 else "follower", "--name", nm],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
               for i, nm in enumerate(names)]
@@ -186,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--followers", type=int, default=2)
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--executor", choices=("events", "single"), default="events")
+    ap.add_argument("--typed", action="store_true", help="message objects instead of serialized messages")
     ap.add_argument("--role", choices=("simulator", "leader", "follower"), help=argparse.SUPPRESS)
     ap.add_argument("--name", help=argparse.SUPPRESS)
     ap.add_argument("--names", help=argparse.SUPPRESS)
@@ -193,10 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.followers < 1 or args.steps < 1:
         ap.error("--followers and --steps must be >= 1")
     if args.role:
-        return _node(args.role, args.name, args.names.split(","), args.steps, args.executor)
+        return _node(args.role, args.name, args.names.split(","), args.steps, args.executor, args.typed)
     if "ROS_DOMAIN_ID" not in os.environ:
         print("note: ROS_DOMAIN_ID is not set; using the default domain 0", file=sys.stderr)
-    print(json.dumps(run(args.followers, args.steps, args.executor)))
+    print(json.dumps(run(args.followers, args.steps, args.executor, args.typed)))
     return 0
 
 

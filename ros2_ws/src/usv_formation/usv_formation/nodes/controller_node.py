@@ -18,11 +18,11 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from sensor_msgs.msg import JointState
 
 from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError
+from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, subscribe_decoded
 
 TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
               "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
@@ -60,8 +60,8 @@ class ControllerNode(Node):
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
         self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", PUBLISH_QOS)
         self.estimate_pub = self.create_publisher(WrenchStamped, "disturbance_estimate", PUBLISH_QOS)
-        self.terms_pub = self.create_publisher(Float64MultiArray, "control_terms", PUBLISH_QOS)
-        self.create_subscription(Odometry, "odom", self._on_odom, STEP_QOS)
+        self.terms_pub = self.create_publisher(JointState, "control_terms", PUBLISH_QOS)
+        subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.last_k = -1
         self._cache: list = []        # (publisher, message) of the last answered step
@@ -71,7 +71,8 @@ class ControllerNode(Node):
     def controller(self):
         raise NotImplementedError
 
-    def _on_odom(self, m: Odometry) -> None:
+    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
+        """m: (stamp [ns], measured state) of this vessel's odom (messages.odometry_of)."""
         raise NotImplementedError
 
     def reset(self) -> None:
@@ -91,7 +92,7 @@ class ControllerNode(Node):
 
     def answer(self, k: int, tau, ref, first=()) -> None:
         """Publish step k's outputs (`first` before the command), diagnostics last; cache them."""
-        stamp = self.clock.stamp(k)
+        stamp = self.clock.ns(k)
         frame = f"{self.vessel.name}/base_link"
         out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
                              (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
@@ -99,7 +100,7 @@ class ControllerNode(Node):
         if self.estimate_pub.get_subscription_count():
             out.append((self.estimate_pub, msg.wrench(stamp, frame, t["d_hat_u"], t["d_hat_v"], t["d_hat_r"])))
         if self.terms_pub.get_subscription_count():
-            out.append((self.terms_pub, msg.terms_array(TERM_NAMES, (t[n] for n in TERM_NAMES))))
+            out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
         for pub, m in out:
             pub.publish(m)
         self._cache, self.last_k = out, k

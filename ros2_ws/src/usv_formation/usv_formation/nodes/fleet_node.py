@@ -27,7 +27,6 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import as_measured
@@ -36,7 +35,7 @@ from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, Node
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
-from .follower_node import LeaderWatch, StepPairs, group_names, parse_leader, scenario_argument
+from .follower_node import LeaderWatch, StepPairs, group_names, scenario_argument, subscribe_leader_state
 
 MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -71,12 +70,12 @@ class FleetNode(Node):
         self.cmd_pub = self.create_publisher(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, PUBLISH_QOS)
         members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, MEMBERS_QOS)
         members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
-        self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS)
-        self.create_subscription(MultiDOFJointTrajectory, leader_topic, self._on_leader, STEP_QOS)
+        self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS, raw=True)
+        subscribe_leader_state(self, leader_topic, self.clock, self._on_leader)
         self.pairs = StepPairs()                    # lock-step: fleet states and the leader's state
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.last_k = -1
-        self._cache: Float64MultiArray | None = None
+        self._cache: bytes | None = None
         self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)}), "
                                f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
 
@@ -85,7 +84,7 @@ class FleetNode(Node):
             core.controller.reset()
 
     # --- inputs -------------------------------------------------------------------
-    def _on_states(self, m: Float64MultiArray) -> None:
+    def _on_states(self, m: bytes) -> None:
         try:
             k, rows = msg.fleet_states_of(m, self.n_vessels)
         except ValueError as exc:
@@ -103,11 +102,7 @@ class FleetNode(Node):
         self.pairs.own[k] = rows
         self._try_step(k)
 
-    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
-        parsed = parse_leader(m, self.clock, self.get_logger())
-        if parsed is None:
-            return
-        k, ls = parsed
+    def _on_leader(self, k: int, ls: LeaderState) -> None:
         self.watch.heard(ls)
         if self.lockstep:
             self.pairs.leader[k] = ls

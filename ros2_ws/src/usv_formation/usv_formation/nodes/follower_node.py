@@ -15,25 +15,27 @@ from __future__ import annotations
 import sys
 import time
 
-from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.nodes import messages as msg
 from usv_sim.core.scenario import load_scenario
-from usv_sim.nodes.common import STEP_QOS, NodeSetupError, pop_option, run_node
+from usv_sim.nodes.common import STEP_QOS, NodeSetupError, pop_option, run_node, subscribe_decoded
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
 from .controller_node import ControllerNode
 
 
-def parse_leader(m: MultiDOFJointTrajectory, clock: msg.StepClock, logger) -> tuple[int, LeaderState] | None:
-    """(step, leader state) of a formation_state message; None (logged) if malformed."""
-    try:
-        return clock.step_of(m.header.stamp), LeaderState(*msg.leader_state_fields(m))
-    except ValueError as exc:
-        logger.error(f"ignoring a malformed leader state: {exc}")
-        return None
+def leader_state_of(data: bytes) -> tuple[int, LeaderState]:
+    """(stamp [ns], leader state) of a serialized formation_state; ValueError if malformed."""
+    stamp, fields = msg.formation_state_of(data)
+    return stamp, LeaderState(*fields)
+
+
+def subscribe_leader_state(node, topic: str, clock: msg.StepClock, take) -> None:
+    """Call take(step, leader state) for every well-formed formation_state on `topic`."""
+    subscribe_decoded(node, MultiDOFJointTrajectory, topic, leader_state_of,
+                      lambda m: take(clock.step_of_ns(m[0]), m[1]), STEP_QOS)
 
 
 class StepPairs:
@@ -94,7 +96,7 @@ class FollowerNode(ControllerNode):
         self.params.check_overrides()
         self.core = FollowerControl(self.scenario, self.vessel, self.lvtd)
         if subscribe_leader:
-            self.create_subscription(MultiDOFJointTrajectory, topic, self._on_leader, STEP_QOS)
+            subscribe_leader_state(self, topic, self.clock, self.take_leader)
         self.pairs = StepPairs()                  # lock-step: own odometry and the leader's state
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.get_logger().info(f"follower '{self.vessel.name}' of '{leader}', offset "
@@ -105,28 +107,21 @@ class FollowerNode(ControllerNode):
     def controller(self):
         return self.core.controller
 
-    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
-        parsed = self.parse_leader(m)
-        if parsed is not None:
-            self.take_leader(*parsed)
-
-    def parse_leader(self, m: MultiDOFJointTrajectory) -> tuple[int, LeaderState] | None:
-        return parse_leader(m, self.clock, self.get_logger())
-
     def take_leader(self, k: int, ls: LeaderState) -> None:
         self.watch.heard(ls)
         if self.lockstep:
             self.pairs.leader[k] = ls
             self._try_step(k)
 
-    def _on_odom(self, m: Odometry) -> None:
-        k = self.clock.step_of(m.header.stamp)
+    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
+        stamp, state = m
+        k = self.clock.step_of_ns(stamp)
         if not self.lockstep:
-            self._step_realtime(k, msg.state_of(m))
+            self._step_realtime(k, state)
             return
         if not self.new_step(k):
             return
-        self.pairs.own[k] = msg.state_of(m)
+        self.pairs.own[k] = state
         self._try_step(k)
 
     def _try_step(self, k: int) -> None:
@@ -138,7 +133,7 @@ class FollowerNode(ControllerNode):
     def _step_realtime(self, k: int, state) -> None:
         if not self.watch.fresh():
             self.controller.reset()         # re-initialise from the state when the leader is back
-            self.cmd_pub.publish(msg.command(self.clock.stamp(k), self.vessel.name, 0.0, 0.0))
+            self.cmd_pub.publish(msg.command(self.clock.ns(k), self.vessel.name, 0.0, 0.0))
             return
         tau, ref = self.core.step(state, self.watch.latest)
         self.answer(k, tau, ref)
@@ -163,14 +158,12 @@ class FollowerGroup:
                 node.destroy_node()
             raise
         self.hub = self.nodes[0]
-        self.hub.create_subscription(MultiDOFJointTrajectory, self.hub.leader_topic, self._on_leader, STEP_QOS)
+        subscribe_leader_state(self.hub, self.hub.leader_topic, self.hub.clock, self._take_leader)
 
-    def _on_leader(self, m: MultiDOFJointTrajectory) -> None:
-        """Parse the leader's state once, then hand it to every follower."""
-        parsed = self.hub.parse_leader(m)
-        if parsed is not None:
-            for node in self.nodes:
-                node.take_leader(*parsed)
+    def _take_leader(self, k: int, ls: LeaderState) -> None:
+        """The leader's state, decoded once, for every follower."""
+        for node in self.nodes:
+            node.take_leader(k, ls)
 
 
 def group_names(scenario, wanted: str, who: str = "followers") -> list[str]:

@@ -7,7 +7,6 @@ then `cmd_wrench`, `desired_pose` (its reference point, eq. 45/46), diagnostics 
 from __future__ import annotations
 
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.nodes import messages as msg
@@ -33,13 +32,13 @@ class LeaderNode(ControllerNode):
     def controller(self):
         return self.core.controller
 
-    def _on_odom(self, m: Odometry) -> None:
-        k = self.clock.step_of(m.header.stamp)
+    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
+        received, state = m
+        k = self.clock.step_of_ns(received)
         if not self.new_step(k):
             return
-        state = msg.state_of(m)
         tau, ref, ls = self.core.step(self.clock.time(k), state)
-        stamp = self.clock.stamp(k)
+        stamp = self.clock.ns(k)
         first = [(self.state_pub, msg.formation_state(stamp, self.vessel.name, ls))]
         self.answer(k, tau, ref, first)
         if self.pose_pub.get_subscription_count():

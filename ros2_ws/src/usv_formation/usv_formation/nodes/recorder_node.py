@@ -59,7 +59,7 @@ VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
     "odom": "nav_msgs/msg/Odometry", "ground_truth": "nav_msgs/msg/Odometry",
     "disturbance": "geometry_msgs/msg/WrenchStamped", "applied_wrench": "geometry_msgs/msg/WrenchStamped",
     "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
-    "disturbance_estimate": "geometry_msgs/msg/WrenchStamped", "control_terms": "std_msgs/msg/Float64MultiArray",
+    "disturbance_estimate": "geometry_msgs/msg/WrenchStamped", "control_terms": "sensor_msgs/msg/JointState",
 }
 LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}

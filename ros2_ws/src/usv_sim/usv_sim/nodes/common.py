@@ -61,6 +61,20 @@ class DeclaredParameters:
                                  f"declared: {', '.join(sorted(self.names))}")
 
 
+def subscribe_decoded(node: Node, msg_type, topic: str, decode, callback, qos):
+    """Subscribe to `topic`'s serialized messages (raw: no rclpy conversion, see cdr.py) and
+    call `callback(decode(data))`; a message `decode` refuses (ValueError) is logged, at
+    most once a second, and dropped."""
+    def on_data(data: bytes) -> None:
+        try:
+            fields = decode(data)
+        except ValueError as exc:
+            node.get_logger().error(f"{topic}: ignoring a malformed message: {exc}", throttle_duration_sec=1.0)
+            return
+        callback(fields)
+    return node.create_subscription(msg_type, topic, on_data, qos, raw=True)
+
+
 def accept_all(_params) -> SetParametersResult:
     return SetParametersResult(successful=True)
 

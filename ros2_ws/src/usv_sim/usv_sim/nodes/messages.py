@@ -1,4 +1,7 @@
-"""Conversions between ROS messages and the core's plain numbers, for every node.
+"""Conversions between the graph's serialized messages and the core's plain numbers.
+
+Every node publishes these bytes and subscribes with `raw=True` (cdr.py says why);
+typed subscribers elsewhere see the standard message types below.
 
 Topics and their meaning (README.md has the full graph):
   /clock                         rosgraph_msgs/Clock        simulation time t_k = k h
@@ -8,7 +11,7 @@ Topics and their meaning (README.md has the full graph):
   <vessel>/cmd_wrench            geometry_msgs/WrenchStamped force.x = tau_u [N], torque.z = tau_r [N m]
   <vessel>/desired_pose          geometry_msgs/PoseStamped  reference point (leader: path; follower: eq. 6)
   <vessel>/disturbance_estimate  geometry_msgs/WrenchStamped observer estimate d_hat, eq. (9)
-  <vessel>/control_terms         std_msgs/Float64MultiArray sliding surfaces, virtual velocities, ...
+  <vessel>/control_terms         sensor_msgs/JointState     sliding surfaces, virtual velocities, ... (name, position)
   <leader>/formation_state       trajectory_msgs/MultiDOFJointTrajectory, one point: the leader's pose,
                                  world velocity (linear x, y; angular z = r) and world acceleration
                                  (linear x, y; angular z = r') -- what eq. (6) needs, twice differentiated
@@ -24,16 +27,12 @@ back into k and computes t = k * h exactly as the headless runner does.
 """
 from __future__ import annotations
 
-import array
-
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
-from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from usv_sim.core.world import quaternion_to_yaw, yaw_to_quaternion
+
+from . import cdr
 
 WORLD_FRAME = "map"
 FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC, FLEET_MEMBERS_TOPIC = "/fleet/odom", "/fleet/cmd", "/fleet/members"
@@ -47,6 +46,10 @@ class StepClock:
     def __init__(self, dt: float):
         self.dt = float(dt)
         self.dt_ns = int(round(dt * 1e9))
+
+    def ns(self, k: int) -> int:
+        """Step k's stamp [ns]."""
+        return k * self.dt_ns
 
     def stamp(self, k: int) -> Time:
         ns = k * self.dt_ns
@@ -63,116 +66,94 @@ class StepClock:
         return k * self.dt
 
 
-def odometry(stamp: Time, vessel: str, state) -> Odometry:
+def odometry(stamp_ns: int, vessel: str, state) -> bytes:
+    """A vessel's state (x, y, psi, u, v, r) as a serialized nav_msgs/Odometry."""
     x, y, psi, u, v, r = (float(s) for s in state)
-    m = Odometry()
-    m.header.stamp = stamp
-    m.header.frame_id = WORLD_FRAME
-    m.child_frame_id = f"{vessel}/base_link"
-    m.pose.pose.position.x, m.pose.pose.position.y = x, y
-    m.pose.pose.orientation.z, m.pose.pose.orientation.w = yaw_to_quaternion(psi)
-    m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z = u, v, r
-    return m
+    qz, qw = yaw_to_quaternion(psi)
+    return cdr.odometry_bytes(stamp_ns, WORLD_FRAME, f"{vessel}/base_link", (x, y, 0.0), (0.0, 0.0, qz, qw),
+                              (u, v, 0.0), (0.0, 0.0, r))
 
 
-def state_of(m: Odometry) -> tuple[float, ...]:
-    """(x, y, psi, u, v, r) from an Odometry; psi in (-pi, pi]."""
-    p, q, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-    return (p.x, p.y, quaternion_to_yaw(q.z, q.w), tw.linear.x, tw.linear.y, tw.angular.z)
+def odometry_of(data: bytes) -> tuple[int, tuple[float, ...]]:
+    """(stamp [ns], (x, y, psi, u, v, r)) of a serialized Odometry; psi in (-pi, pi]."""
+    stamp, p, q, lin, ang = cdr.read_odometry(data)
+    return stamp, (p[0], p[1], quaternion_to_yaw(q[2], q[3]), lin[0], lin[1], ang[2])
 
 
-def wrench(stamp: Time, frame: str, fx: float, fy: float, tz: float) -> WrenchStamped:
-    m = WrenchStamped()
-    m.header.stamp = stamp
-    m.header.frame_id = frame
-    m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z = float(fx), float(fy), float(tz)
-    return m
+def wrench(stamp_ns: int, frame: str, fx: float, fy: float, tz: float) -> bytes:
+    """force.x, force.y, torque.z as a serialized WrenchStamped (the rest zero)."""
+    return cdr.wrench_stamped_bytes(stamp_ns, frame, (float(fx), float(fy), 0.0), (0.0, 0.0, float(tz)))
 
 
-def command(stamp: Time, vessel: str, tau_u: float, tau_r: float) -> WrenchStamped:
-    return wrench(stamp, f"{vessel}/base_link", tau_u, 0.0, tau_r)
+def command(stamp_ns: int, vessel: str, tau_u: float, tau_r: float) -> bytes:
+    return wrench(stamp_ns, f"{vessel}/base_link", tau_u, 0.0, tau_r)
 
 
-def pose(stamp: Time, x: float, y: float, psi: float = 0.0) -> PoseStamped:
-    m = PoseStamped()
-    m.header.stamp = stamp
-    m.header.frame_id = WORLD_FRAME
-    m.pose.position.x, m.pose.position.y = float(x), float(y)
-    m.pose.orientation.z, m.pose.orientation.w = yaw_to_quaternion(psi)
-    return m
+def command_of(data: bytes) -> tuple[int, float, float]:
+    """(stamp [ns], tau_u = force.x, tau_r = torque.z) of a serialized WrenchStamped."""
+    stamp, force, torque = cdr.read_wrench_stamped(data)
+    return stamp, force[0], torque[2]
 
 
-def formation_state(stamp: Time, leader_name: str, ls) -> MultiDOFJointTrajectory:
-    """The leader's state (a geometry.LeaderState) as a one-point trajectory."""
-    m = MultiDOFJointTrajectory()
-    m.header.stamp = stamp
-    m.header.frame_id = WORLD_FRAME
-    m.joint_names = [leader_name]
-    tf, vel, acc = Transform(), Twist(), Twist()
-    tf.translation.x, tf.translation.y = float(ls.x), float(ls.y)
-    tf.rotation.z, tf.rotation.w = yaw_to_quaternion(ls.psi)
-    vel.linear.x, vel.linear.y, vel.angular.z = float(ls.x_dot), float(ls.y_dot), float(ls.r)
-    acc.linear.x, acc.linear.y, acc.angular.z = float(ls.x_ddot), float(ls.y_ddot), float(ls.r_dot)
-    m.points = [MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[vel], accelerations=[acc])]
-    return m
+def pose(stamp_ns: int, x: float, y: float, psi: float = 0.0) -> bytes:
+    """A point (and heading) in `map` as a serialized PoseStamped."""
+    qz, qw = yaw_to_quaternion(psi)
+    return cdr.pose_stamped_bytes(stamp_ns, WORLD_FRAME, (float(x), float(y), 0.0), (0.0, 0.0, qz, qw))
 
 
-def leader_state_fields(m: MultiDOFJointTrajectory) -> tuple[float, ...]:
-    """(x, y, psi, x', y', r, x'', y'', r') from formation_state(); raises ValueError if malformed."""
-    if len(m.points) != 1 or not m.points[0].transforms or not m.points[0].velocities \
-            or not m.points[0].accelerations:
-        raise ValueError("formation_state must hold one point with a transform, a velocity and an acceleration")
-    p = m.points[0]
-    tf, vel, acc = p.transforms[0], p.velocities[0], p.accelerations[0]
-    return (tf.translation.x, tf.translation.y, quaternion_to_yaw(tf.rotation.z, tf.rotation.w),
-            vel.linear.x, vel.linear.y, vel.angular.z, acc.linear.x, acc.linear.y, acc.angular.z)
+def point_of(data: bytes) -> tuple[int, float, float]:
+    """(stamp [ns], x, y) of a serialized PoseStamped."""
+    stamp, p, _ = cdr.read_pose_stamped(data)
+    return stamp, p[0], p[1]
 
 
-def terms_array(names: tuple[str, ...], values) -> Float64MultiArray:
-    """Named values as a Float64MultiArray; the names are the dimension label, comma-separated."""
-    m = Float64MultiArray()
-    m.layout.dim = [MultiArrayDimension(label=",".join(names), size=len(names), stride=len(names))]
-    m.data = [float(v) for v in values]
-    return m
+def formation_state(stamp_ns: int, leader_name: str, ls) -> bytes:
+    """The leader's state (a geometry.LeaderState) as a serialized one-point trajectory."""
+    qz, qw = yaw_to_quaternion(ls.psi)
+    return cdr.trajectory_point_bytes(
+        stamp_ns, WORLD_FRAME, leader_name, (float(ls.x), float(ls.y), 0.0), (0.0, 0.0, qz, qw),
+        (float(ls.x_dot), float(ls.y_dot), 0.0, 0.0, 0.0, float(ls.r)),
+        (float(ls.x_ddot), float(ls.y_ddot), 0.0, 0.0, 0.0, float(ls.r_dot)))
 
 
-def _doubles(values: np.ndarray) -> array.array:
-    """A float64 array as the array.array rclpy takes without checking element by element."""
-    out = array.array("d")
-    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
-    return out
+def formation_state_of(data: bytes) -> tuple[int, tuple[float, ...]]:
+    """(stamp [ns], (x, y, psi, x', y', r, x'', y'', r')) of formation_state(); ValueError if malformed."""
+    stamp, tf, vel, acc = cdr.read_trajectory_point(data)
+    return stamp, (tf[0], tf[1], quaternion_to_yaw(tf[5], tf[6]), vel[0], vel[1], vel[5], acc[0], acc[1], acc[5])
 
 
-def _table(k: int, rows: np.ndarray, columns: tuple[str, ...]) -> Float64MultiArray:
+def control_terms(stamp_ns: int, vessel: str, names: tuple[str, ...], values) -> bytes:
+    """Named values of step k as a serialized sensor_msgs/JointState (name[], position[]):
+    stamped, so a recording puts them at their step, and plotted by name in common tools."""
+    return cdr.joint_state_bytes(stamp_ns, f"{vessel}/base_link", names, [float(v) for v in values])
+
+
+def _table(k: int, rows: np.ndarray, columns: tuple[str, ...]) -> bytes:
     """[k, rows flattened]: the step in the padding element (layout.data_offset = 1)."""
     n, c = rows.shape
-    m = Float64MultiArray()
-    m.layout.data_offset = 1
-    m.layout.dim = [MultiArrayDimension(label="vessel", size=n, stride=n * c),
-                    MultiArrayDimension(label=",".join(columns), size=c, stride=c)]
-    m.data = _doubles(np.concatenate(([float(k)], rows.ravel())))
-    return m
+    return cdr.float64_array_bytes([("vessel", n, n * c), (",".join(columns), c, c)], 1,
+                                   np.concatenate(([float(k)], rows.ravel())))
 
 
-def _untable(m: Float64MultiArray, columns: tuple[str, ...], what: str) -> tuple[int, np.ndarray]:
-    data = np.frombuffer(m.data, dtype=np.float64) if isinstance(m.data, array.array) else np.asarray(m.data, float)
+def _untable(data: bytes, columns: tuple[str, ...], what: str) -> tuple[int, np.ndarray]:
+    _, offset, values = cdr.read_float64_array(data)
     c = len(columns)
-    if m.layout.data_offset != 1 or len(data) < 1 or (len(data) - 1) % c:
+    if offset != 1 or len(values) < 1 or (len(values) - 1) % c:
         raise ValueError(f"{what}: expected [k, then rows of {c} ({', '.join(columns)})] with layout.data_offset 1, "
-                         f"got {len(data)} values, data_offset {m.layout.data_offset}")
-    k = data[0]
+                         f"got {len(values)} values, data_offset {offset}")
+    k = values[0]
     if not (np.isfinite(k) and k >= 0 and k == int(k)):
         raise ValueError(f"{what}: step {k} is not a whole number >= 0")
-    return int(k), data[1:].reshape(-1, c)
+    return int(k), values[1:].reshape(-1, c)
 
 
-def fleet_states(k: int, states: np.ndarray) -> Float64MultiArray:
+def fleet_states(k: int, states: np.ndarray) -> bytes:
     """Step k's measured states (n, 6) of every vessel, in the scenario's order (heading raw:
     the receiver decodes it as odometry would, world.as_measured)."""
     return _table(k, np.asarray(states, float), STATE_COLUMNS)
 
 
-def fleet_states_of(m: Float64MultiArray, n: int) -> tuple[int, np.ndarray]:
+def fleet_states_of(m: bytes, n: int) -> tuple[int, np.ndarray]:
     """(k, states (n, 6)) of fleet_states(); ValueError if it is not n vessels' states."""
     k, rows = _untable(m, STATE_COLUMNS, FLEET_STATE_TOPIC)
     if len(rows) != n:
@@ -180,13 +161,13 @@ def fleet_states_of(m: Float64MultiArray, n: int) -> tuple[int, np.ndarray]:
     return k, rows
 
 
-def fleet_commands(k: int, indices, tau: np.ndarray, desired: np.ndarray) -> Float64MultiArray:
+def fleet_commands(k: int, indices, tau: np.ndarray, desired: np.ndarray) -> bytes:
     """Step k's commands (tau_u, tau_r) and desired points (x_d, y_d; NaN: none) of the vessels `indices`."""
     rows = np.column_stack([np.asarray(indices, float), np.asarray(tau, float), np.asarray(desired, float)])
     return _table(k, rows.reshape(-1, len(COMMAND_COLUMNS)), COMMAND_COLUMNS)
 
 
-def fleet_commands_of(m: Float64MultiArray, n: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+def fleet_commands_of(m: bytes, n: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """(k, vessel indices, tau (m, 2), desired (m, 2)) of fleet_commands(); ValueError if an
     index is not one of the n vessels'."""
     k, rows = _untable(m, COMMAND_COLUMNS, FLEET_COMMAND_TOPIC)

@@ -52,7 +52,7 @@ from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import build_plant
 
 from . import messages as msg
-from .common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, run_node
+from .common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, run_node, subscribe_decoded
 
 WATCHDOG_PERIOD_S = 0.02
 # When every vessel is degraded nothing drives the pace: wait this long per step for any
@@ -117,12 +117,13 @@ class SimulatorNode(Node):
             self.progress_sub = self.create_subscription(UInt64, "/recorder/progress", self._on_recorder_progress, 10)
         self.cmd_subs = []
         for i, nm in enumerate(self.names):
-            self.cmd_subs.append(self.create_subscription(WrenchStamped, f"/{nm}/cmd_wrench",
-                                                          lambda m, i=i: self._on_cmd(i, m), STEP_QOS))
-            self.create_subscription(PoseStamped, f"/{nm}/desired_pose", lambda m, i=i: self._on_desired(i, m), STEP_QOS)
+            self.cmd_subs.append(subscribe_decoded(self, WrenchStamped, f"/{nm}/cmd_wrench", msg.command_of,
+                                                   lambda m, i=i: self._on_cmd(i, *m), STEP_QOS))
+            subscribe_decoded(self, PoseStamped, f"/{nm}/desired_pose", msg.point_of,
+                              lambda m, i=i: self._on_desired(i, *m), STEP_QOS)
         self.fleet_pub = self.create_publisher(Float64MultiArray, msg.FLEET_STATE_TOPIC, PUBLISH_QOS)
         self.fleet_cmd_sub = self.create_subscription(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, self._on_fleet_cmd,
-                                                      STEP_QOS)
+                                                      STEP_QOS, raw=True)
         self.create_subscription(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, self._on_fleet_members, MEMBERS_QOS)
         self.in_fleet = np.zeros(n, bool)            # steered over the fleet interface
 
@@ -214,9 +215,9 @@ class SimulatorNode(Node):
 
     # --- stepping -----------------------------------------------------------------
     def _publish_step(self, vessels) -> None:
-        stamp = self.clock.stamp(self.k)
+        stamp = self.clock.ns(self.k)
         if self.k % self.clock_every == 0:
-            self.clock_pub.publish(ClockMsg(clock=stamp))
+            self.clock_pub.publish(ClockMsg(clock=self.clock.stamp(self.k)))
         if self._measured_k != self.k:      # a retry republishes the same measurement (same noise)
             self._measured, self._measured_k = self.plant.measure(), self.k
         measured = self._measured
@@ -245,15 +246,15 @@ class SimulatorNode(Node):
         """
         return self.degraded & (time.monotonic() - self.last_heard > self.step_timeout)
 
-    def _on_cmd(self, i: int, m: WrenchStamped) -> None:
-        if self._take_cmd(i, self.clock.step_of(m.header.stamp), (m.wrench.force.x, m.wrench.torque.z)):
+    def _on_cmd(self, i: int, stamp_ns: int, tau_u: float, tau_r: float) -> None:
+        if self._take_cmd(i, self.clock.step_of_ns(stamp_ns), (tau_u, tau_r)):
             self._maybe_advance()
 
-    def _on_desired(self, i: int, m: PoseStamped) -> None:
-        if self._take_desired(i, self.clock.step_of(m.header.stamp), (m.pose.position.x, m.pose.position.y)):
+    def _on_desired(self, i: int, stamp_ns: int, x: float, y: float) -> None:
+        if self._take_desired(i, self.clock.step_of_ns(stamp_ns), (x, y)):
             self._maybe_advance()
 
-    def _on_fleet_cmd(self, m: Float64MultiArray) -> None:
+    def _on_fleet_cmd(self, m: bytes) -> None:
         try:
             k, idx, tau, desired = msg.fleet_commands_of(m, len(self.names))
         except ValueError as exc:
@@ -325,7 +326,7 @@ class SimulatorNode(Node):
             return
         self.acc.add(err, applied, missing)
         # step k's record goes out before step k+1: a split bag cuts files at step boundaries
-        stamp = self.clock.stamp(self.k)
+        stamp = self.clock.ns(self.k)
         for i, pub in enumerate(self.applied_pubs):
             if pub.get_subscription_count():
                 pub.publish(msg.command(stamp, self.names[i], *applied[i]))

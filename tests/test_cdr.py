@@ -1,0 +1,177 @@
+"""The nodes' own CDR (usv_sim.nodes.cdr) against rclpy's serialization, both ways."""
+import math
+import struct
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from usv_formation.core.geometry import LeaderState
+from usv_sim.nodes import cdr
+from usv_sim.nodes import messages as msg
+
+RNG = np.random.default_rng(7)
+# frame names of every length modulo 8, so that every padding case occurs
+FRAMES = ["", "m", "ab", "map", "leader/base_link", "follower_12/base_link", "abcdefg", "abcdefgh"]
+STAMPS = [0, 10_000_000, 1_234_567_890_123, 2**31 * 1_000_000_000 - 1]
+
+
+def _vec(n):
+    return tuple(float(x) for x in RNG.normal(size=n) * 10.0 ** RNG.integers(-3, 4, size=n))
+
+
+def _header(m, stamp_ns, frame):
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    m.header.frame_id = frame
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+@pytest.mark.parametrize("stamp", STAMPS)
+def test_odometry_both_ways(frame, stamp):
+    pos, ori, lin, ang = _vec(3), _vec(4), _vec(3), _vec(3)
+    child = frame[::-1] + "x"
+    ours = cdr.odometry_bytes(stamp, frame, child, pos, ori, lin, ang)
+    m = Odometry()
+    _header(m, stamp, frame)
+    m.child_frame_id = child
+    p, q = m.pose.pose.position, m.pose.pose.orientation
+    p.x, p.y, p.z = pos
+    q.x, q.y, q.z, q.w = ori
+    t = m.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = lin
+    t.angular.x, t.angular.y, t.angular.z = ang
+    assert deserialize_message(ours, Odometry) == m
+    m.pose.covariance[5] = 9.0                        # the covariances are skipped, wherever they are
+    assert cdr.read_odometry(serialize_message(m)) == (stamp, pos, ori, lin, ang)
+    assert cdr.read_odometry(ours) == (stamp, pos, ori, lin, ang)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_wrench_and_pose_both_ways(frame):
+    stamp, force, torque = 987_654_321_000, _vec(3), _vec(3)
+    w = WrenchStamped()
+    _header(w, stamp, frame)
+    (w.wrench.force.x, w.wrench.force.y, w.wrench.force.z), (w.wrench.torque.x, w.wrench.torque.y,
+                                                             w.wrench.torque.z) = force, torque
+    ours = cdr.wrench_stamped_bytes(stamp, frame, force, torque)
+    assert deserialize_message(ours, WrenchStamped) == w
+    assert cdr.read_wrench_stamped(serialize_message(w)) == (stamp, force, torque)
+
+    pos, ori = _vec(3), _vec(4)
+    p = PoseStamped()
+    _header(p, stamp, frame)
+    p.pose.position.x, p.pose.position.y, p.pose.position.z = pos
+    q = p.pose.orientation
+    q.x, q.y, q.z, q.w = ori
+    ours = cdr.pose_stamped_bytes(stamp, frame, pos, ori)
+    assert deserialize_message(ours, PoseStamped) == p
+    assert cdr.read_pose_stamped(serialize_message(p)) == (stamp, pos, ori)
+
+
+def _twist(v):
+    t = Twist()
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = v
+    return t
+
+
+@pytest.mark.parametrize("frame", FRAMES[:4])
+@pytest.mark.parametrize("joint", FRAMES[1:5])
+def test_trajectory_point_both_ways(frame, joint):
+    stamp, tf7, vel, acc = 5_000_000_000, _vec(7), _vec(6), _vec(6)
+    m = MultiDOFJointTrajectory()
+    _header(m, stamp, frame)
+    m.joint_names = [joint]
+    tf = Transform()
+    (tf.translation.x, tf.translation.y, tf.translation.z,
+     tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w) = tf7
+    m.points = [MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[_twist(vel)], accelerations=[_twist(acc)])]
+    ours = cdr.trajectory_point_bytes(stamp, frame, joint, tf7[:3], tf7[3:], vel, acc)
+    assert deserialize_message(ours, MultiDOFJointTrajectory) == m
+    assert cdr.read_trajectory_point(serialize_message(m)) == (stamp, tf7, vel, acc)
+    # more joints and more entries than the graph sends: the first of each is read
+    m.joint_names = [joint, "other"]
+    m.points[0].transforms.append(Transform())
+    m.points[0].velocities.append(_twist(_vec(6)))
+    m.points[0].time_from_start.sec = 3
+    assert cdr.read_trajectory_point(serialize_message(m)) == (stamp, tf7, vel, acc)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 7, 301])
+@pytest.mark.parametrize("labels", [[], ["vessel"], ["vessel", "x,y,psi,u,v,r"], ["a", "bb", "ccc"]])
+def test_float64_array_both_ways(n, labels):
+    data = np.array(_vec(n)) if n else np.zeros(0)
+    dims = [(lab, i + 1, 2 * i + 3) for i, lab in enumerate(labels)]
+    m = Float64MultiArray(data=data.tolist())
+    m.layout.dim = [MultiArrayDimension(label=lab, size=s, stride=st) for lab, s, st in dims]
+    m.layout.data_offset = n % 3
+    ours = cdr.float64_array_bytes(dims, n % 3, data)
+    assert deserialize_message(ours, Float64MultiArray) == m
+    got_dims, got_offset, got = cdr.read_float64_array(serialize_message(m))
+    assert got_dims == dims and got_offset == n % 3 and np.array_equal(got, data)
+
+
+@pytest.mark.parametrize("n", [0, 1, 17])
+def test_joint_state_both_ways(n):
+    names, values = [f"term_{i}" * (i % 3 + 1) for i in range(n)], _vec(n)
+    m = JointState(name=names, position=list(values))
+    _header(m, 42, "follower_1/base_link")
+    ours = cdr.joint_state_bytes(42, "follower_1/base_link", names, values)
+    assert deserialize_message(ours, JointState) == m
+    m.velocity = [1.0] * n                          # velocity and effort are skipped
+    assert cdr.read_joint_state(serialize_message(m)) == (42, names, values)
+
+
+def test_the_graphs_messages_round_trip_through_rclpy():
+    """messages.py's functions give what the typed messages held before them."""
+    state = (12.5, -3.25, 3.0, 1.5, -0.25, 0.125)
+    stamp, back = msg.odometry_of(msg.odometry(70_000_000, "follower_1", state))
+    assert stamp == 70_000_000 and back[:2] == state[:2] and back[3:] == state[3:]
+    assert math.isclose(back[2], state[2], abs_tol=1e-15)
+    typed = deserialize_message(msg.odometry(0, "follower_1", state), Odometry)
+    assert typed.header.frame_id == "map" and typed.child_frame_id == "follower_1/base_link"
+    assert msg.command_of(msg.command(5, "v", 1.5, -2.5)) == (5, 1.5, -2.5)
+    assert msg.point_of(msg.pose(6, 3.0, 4.0, 1.0)) == (6, 3.0, 4.0)
+    ls = LeaderState(1.0, 2.0, -0.5, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+    stamp, fields = msg.formation_state_of(msg.formation_state(9, "leader", ls))
+    assert stamp == 9 and np.allclose(fields, tuple(ls), rtol=0, atol=1e-15)
+    terms = deserialize_message(msg.control_terms(8, "v", ("a", "b"), (1.0, 2.0)), JointState)
+    assert terms.header.stamp.nanosec == 8 and terms.name == ["a", "b"] and list(terms.position) == [1.0, 2.0]
+
+
+def test_padding_is_zero_so_equal_messages_give_equal_bytes():
+    a = cdr.odometry_bytes(1, "map", "x", (1.0, 2.0, 3.0), (0, 0, 0, 1.0), (0, 0, 0), (0, 0, 0))
+    assert a == cdr.odometry_bytes(1, "map", "x", (1.0, 2.0, 3.0), (0, 0, 0, 1.0), (0, 0, 0), (0, 0, 0))
+    # stamp 8, frame_id 4 + 4 ("map\0"), child_frame_id 4 + 2 ("x\0"): 2 bytes pad the first double to 24
+    assert a[4 + 22:4 + 24] == bytes(2) and struct.unpack_from("<d", a, 4 + 24) == (1.0,)
+
+
+def test_big_endian_is_read():
+    frame = b"map\x00"
+    body = struct.pack(">iII", 7, 8, len(frame)) + frame + struct.pack(">6d", 1, 2, 3, 4, 5, 6)
+    assert cdr.read_wrench_stamped(b"\x00\x00\x00\x00" + body) == (7_000_000_008, (1.0, 2.0, 3.0), (4.0, 5.0, 6.0))
+
+
+@pytest.mark.parametrize("data, expect", [
+    (b"", "not a CDR message"),
+    (b"\x00\x07\x00\x00" + bytes(60), "encapsulation 0007"),
+    (cdr.wrench_stamped_bytes(1, "map", (0, 0, 0), (0, 0, 0))[:-8], "expected 48 more bytes"),
+    (cdr.wrench_stamped_bytes(1, "map", (0, 0, 0), (0, 0, 0))[:18], "string of 4 bytes"),
+])
+def test_malformed_bytes_are_named(data, expect):
+    with pytest.raises(ValueError, match="geometry_msgs/WrenchStamped") as e:
+        cdr.read_wrench_stamped(data)
+    assert expect in str(e.value)
+
+
+def test_absurd_sequence_lengths_are_refused():
+    bad = bytearray(cdr.float64_array_bytes([], 0, np.zeros(2)))
+    struct.pack_into("<I", bad, 12, 10**9)          # the data's element count
+    with pytest.raises(ValueError, match="std_msgs/Float64MultiArray"):
+        cdr.read_float64_array(bytes(bad))
+    with pytest.raises(ValueError, match="expected one point"):
+        cdr.read_trajectory_point(cdr.Writer().header(0, "map").u32(0).u32(2).bytes())
