@@ -58,6 +58,9 @@ def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
     """Real-time factor of one headless run; kernels 'off' runs the Python reference."""
     s = load_scenario(scenario_path)
     with native.forced(kernels):
+        # untimed first: a cold first run (libraries, caches) measured 167x where the
+        # same run warm measures 240-320x, and a paper case takes a quarter of a second
+        run_headless(load_scenario(scenario_path), steps=min(s.steps, 500))
         t0 = time.perf_counter()
         run_headless(s)
         return s.duration / (time.perf_counter() - t0)
