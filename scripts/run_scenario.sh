@@ -2,13 +2,15 @@
 # Run a scenario through the ROS 2 graph, one process per node:
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
-#                           [--in-process] [--group-followers] [--fleet] [--no-record] [--split-bag S]
+#                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
 #                           [--recorder-nice N]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
 # --group-followers: all followers in one process, on one executor. --fleet: one fleet node
 # steers them all over /fleet/odom and /fleet/cmd, one message each way per step (--no-record).
+# --fleet-leader: as --fleet, and the fleet node steers the leader too (no leader process:
+# a simulator and a fleet process, two messages per step).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
 # The recorder runs at nice N (default 10, 0..19): it needs throughput, not latency, and
@@ -17,9 +19,9 @@
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false recorder_nice=10
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -34,6 +36,7 @@ while [ $# -gt 0 ]; do
     --no-record) record=false; shift ;;
     --group-followers) group=true; shift ;;
     --fleet) fleet=true; shift ;;
+    --fleet-leader) fleet=true; fleet_leader=true; shift ;;
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     -h|--help) usage ;;
@@ -87,7 +90,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 if $inprocess; then
   $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
   inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
-  inproc_fleet=(); $fleet && inproc_fleet=(--fleet)
+  inproc_fleet=(); $fleet && inproc_fleet=(--fleet); $fleet_leader && inproc_fleet+=(--fleet-leader)
   echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
   exec python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
 fi
@@ -132,7 +135,8 @@ if $record; then
 fi
 while read -r vname role; do
   case "$role" in
-    leader) start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
+    leader) $fleet_leader && continue
+            start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
     follower) { $group || $fleet; } && continue
               start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
@@ -140,7 +144,8 @@ while read -r vname role; do
   esac
 done < <(echo "$info" | tail -n +2)
 if $fleet; then
-  start fleet "$out/logs/fleet.log" "$bin_fleet" --executor "$executor" --ros-args \
+  with_leader=(); $fleet_leader && with_leader=(--with-leader)
+  start fleet "$out/logs/fleet.log" "$bin_fleet" --executor "$executor" "${with_leader[@]}" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
 fi
 if $group; then

@@ -69,6 +69,42 @@ def test_fleet_run_equals_headless(tmp_path, line_path):
     assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
 
 
+@pytest.mark.parametrize("lvtd, noise", [(None, ""), (False, "noise: {position: 0.01, heading: 0.002, sway: 0.005}")])
+def test_fleet_with_the_leader_equals_headless(tmp_path, circle_path, lvtd, noise):
+    """The leader steered inside the fleet node too: no leader node, the same numbers."""
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {circle_path}\nduration: 4.0\n{noise}\n")
+    ros = _run(p, tmp_path, fleet=True, fleet_leader=True, lvtd=lvtd)
+    assert ros["missed_steps"] == {"leader": 0, "follower_1": 0, "follower_2": 0}
+    assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=lvtd).metrics, tol=0.0)
+
+
+def test_fleet_with_the_leader_publishes_the_leader_state_for_tools(line_path):
+    """A repeated step is answered from the cache; formation_state and leader_pose go to subscribers."""
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = FleetNode(None, with_leader=True, context=ctx,
+                             parameter_overrides=[Parameter("scenario", value=str(line_path))])
+            sent, states, poses = [], [], []
+            node.cmd_pub.publish = sent.append
+            node.state_pub.publish, node.state_pub.get_subscription_count = states.append, lambda: 1
+            node.pose_pub.publish, node.pose_pub.get_subscription_count = poses.append, lambda: 1
+            rows = np.zeros((3, 6))
+            rows[:, 3] = 0.5
+            node._on_states(msg.fleet_states(0, rows))
+            node._on_states(msg.fleet_states(0, rows))        # the simulator's retry
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    assert len(sent) == 2 and sent[0] == sent[1]
+    k, idx, tau, desired = msg.fleet_commands_of(sent[0], 3)
+    assert k == 0 and idx.tolist() == [0, 1, 2] and np.isfinite(tau).all() and np.isfinite(desired).all()
+    assert len(states) == 1 and msg.formation_state_of(states[0])[0] == 0
+    assert len(poses) == 1 and msg.point_of(poses[0]) == (0, 0.0, 0.0)
+
+
 def test_fleet_parity_with_noise_without_lvtd(tmp_path, circle_path):
     p = tmp_path / "noisy.yaml"
     p.write_text(f"base: {circle_path}\nduration: 3.0\nnoise: {{position: 0.01, heading: 0.002, sway: 0.005}}\n")

@@ -122,8 +122,21 @@ def test_fleet_run_through_the_script_equals_headless(repo, tmp_path):
     assert not _no_orphans()
 
 
+def test_fleet_leader_run_is_two_processes_and_equals_headless(repo, tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 4.0\n")
+    r = _run(repo, p, "--fleet-leader", "--no-record", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert all(v == 0 for v in ros["missed_steps"].values())
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
+    assert sorted(f.name for f in (tmp_path / "out" / "logs").iterdir()) == ["fleet.log", "simulator.log"]
+    assert not _no_orphans()
+
+
 @pytest.mark.parametrize("args, expect", [
     (["--fleet"], "--fleet runs are not recorded"),
+    (["--fleet-leader"], "--fleet runs are not recorded"),
     (["--fleet", "--no-record", "--group-followers"], "--fleet and --group-followers: choose one"),
 ])
 def test_fleet_needs_an_unrecorded_run(repo, args, expect):

@@ -1,6 +1,6 @@
 """The whole ROS 2 graph in one process: simulator, leader and followers on one executor.
 
-`python -m usv_formation.inprocess SCENARIO.yaml [--no-lvtd] [--out DIR] [--executor events|single] [--fleet]`
+`python -m usv_formation.inprocess SCENARIO.yaml [--no-lvtd] [--out DIR] [--executor events|single] [--fleet [--fleet-leader]]`
 is what `scripts/run_scenario.sh --in-process` runs.  The nodes are the same classes
 the multi-process run starts, with their own rclpy Context, so tests and benchmarks
 can run several graphs side by side (each on its own ROS_DOMAIN_ID).
@@ -34,11 +34,13 @@ def _params(d: dict) -> list[Parameter]:
 
 def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | None = None,
               executor: str = "events", followers: list[str] | None = None,
-              sim_params: dict | None = None, extra_nodes=None, fleet: bool = False) -> int:
+              sim_params: dict | None = None, extra_nodes=None, fleet: bool = False,
+              fleet_leader: bool = False) -> int:
     """Run the graph to the end; returns the simulator's exit code.
 
     `followers` limits which followers run (default: all), `fleet` steers them with
-    one fleet node instead of one follower node each, `sim_params` adds simulator
+    one fleet node instead of one follower node each (`fleet_leader`: the leader too,
+    and no leader node), `sim_params` adds simulator
     parameters, `extra_nodes(context)` may return more nodes (a recorder).
     """
     scenario = load_scenario(scenario_path)
@@ -55,11 +57,14 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
     try:
         ex = make_executor(executor, ctx)
         nodes.append(SimulatorNode(context=ctx, parameter_overrides=_params(sim)))
-        nodes.append(LeaderNode(context=ctx, namespace=f"/{scenario.leader.name}", parameter_overrides=_params(ctl)))
-        if names and fleet:
-            nodes.append(FleetNode(names, context=ctx, parameter_overrides=_params(ctl)))
-        elif names:   # one leader-state subscription for all of them
-            nodes += FollowerGroup(names, context=ctx, parameter_overrides=_params(ctl)).nodes
+        if fleet_leader:   # the leader and the followers in one fleet node
+            nodes.append(FleetNode(names, with_leader=True, context=ctx, parameter_overrides=_params(ctl)))
+        else:
+            nodes.append(LeaderNode(context=ctx, namespace=f"/{scenario.leader.name}", parameter_overrides=_params(ctl)))
+            if names and fleet:
+                nodes.append(FleetNode(names, context=ctx, parameter_overrides=_params(ctl)))
+            elif names:   # one leader-state subscription for all of them
+                nodes += FollowerGroup(names, context=ctx, parameter_overrides=_params(ctl)).nodes
         graph = len(nodes)
         if extra_nodes is not None:
             nodes += list(extra_nodes(ctx))
@@ -88,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None)
     ap.add_argument("--executor", default="events", choices=("events", "single"))
     ap.add_argument("--fleet", action="store_true", help="one fleet node steers every follower")
+    ap.add_argument("--fleet-leader", action="store_true", help="with --fleet: the fleet node steers the leader too")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -99,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     domain = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     try:
-        code = run_graph(args.scenario, domain, out / "metrics.json", args.lvtd, args.executor, fleet=args.fleet)
+        code = run_graph(args.scenario, domain, out / "metrics.json", args.lvtd, args.executor, fleet=args.fleet,
+                         fleet_leader=args.fleet_leader)
     except (NodeSetupError, ScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

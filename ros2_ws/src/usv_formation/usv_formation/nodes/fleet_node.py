@@ -1,6 +1,6 @@
 """The fleet node: many followers in one node, one message each way per step.
 
-`fleet [--vessels a,b] [--executor events|single] --ros-args -p scenario:=FILE ...`
+`fleet [--vessels a,b] [--with-leader] [--executor events|single] --ros-args -p scenario:=FILE ...`
 
 Each follower has its own FollowerControl (observer, filters, LVTD, DSSMC), exactly
 as in a follower node; what changes is the transport.  Per step the node takes
@@ -10,6 +10,14 @@ as in a follower node; what changes is the transport.  Per step the node takes
 (latched), so the simulator knows which vessels to serve this way.  With many
 followers this replaces 2N message deliveries per step by 2, which is where a
 large formation's time goes (docs/performance.md).
+
+With `--with-leader` it steers the leader too (LeaderControl, as the leader node does),
+so no leader node runs and the leader's state never leaves the process: per step the
+node computes the leader, passes its state to the followers exactly as the headless
+runner does (heading through a quaternion, world.heading_roundtrip) and answers for
+all of them in one `/fleet/cmd`.  A lock-step run is then two processes and two
+messages per step.  It publishes the leader's `formation_state` and `leader_pose`
+while anything subscribes (tools).
 
 What a follower node has and this one has not: per-vessel `cmd_wrench`,
 `desired_pose`, `disturbance_estimate` and `control_terms` topics (so runs through
@@ -26,14 +34,16 @@ import sys
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from usv_sim.core.scenario import load_scenario
-from usv_sim.core.world import as_measured
+from usv_sim.core.world import as_measured, heading_roundtrip
 from usv_sim.nodes import messages as msg
 from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, pop_option, run_node
 
-from ..core.formation import FollowerControl
+from ..core.formation import FollowerControl, LeaderControl
 from ..core.geometry import LeaderState
 from .follower_node import LeaderWatch, StepPairs, group_names, scenario_argument, subscribe_leader_state
 
@@ -42,8 +52,9 @@ MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 
 
 class FleetNode(Node):
-    def __init__(self, names: list[str] | None = None, **kwargs):
-        """`names`: the followers to steer (default: all of the scenario's)."""
+    def __init__(self, names: list[str] | None = None, with_leader: bool = False, **kwargs):
+        """`names`: the followers to steer (default: all of the scenario's); `with_leader`:
+        steer the leader too."""
         super().__init__("fleet", **kwargs)
         p = DeclaredParameters(self)
         path = p.declare("scenario", "", "scenario YAML file (required)")
@@ -58,12 +69,16 @@ class FleetNode(Node):
                                         "is stale (wall s)", 0.001, 3600.0)
         p.check_overrides()
         names = group_names(s, "", "fleet") if names is None else names
-        if not names:
+        if not names and not with_leader:
             raise NodeSetupError("fleet: no follower to steer")
         all_names = [v.name for v in s.vessels]
         self.names = names
-        self.indices = np.array([all_names.index(nm) for nm in names])
         self.cores = [FollowerControl(s, s.vessel(nm), self.lvtd) for nm in names]
+        self.leader = LeaderControl(s, self.lvtd) if with_leader else None
+        self.leader_index = all_names.index(s.leader.name)
+        self.follower_indices = np.array([all_names.index(nm) for nm in names], dtype=int)
+        # the rows of /fleet/cmd: the leader's first (with_leader), then the followers'
+        self.indices = np.concatenate([[self.leader_index] if with_leader else [], self.follower_indices]).astype(int)
         self.n_vessels = len(all_names)
         self.clock = msg.StepClock(s.control_period)
 
@@ -71,16 +86,21 @@ class FleetNode(Node):
         members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, MEMBERS_QOS)
         members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
         self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS, raw=True)
-        subscribe_leader_state(self, leader_topic, self.clock, self._on_leader)
+        if with_leader:
+            self.state_pub = self.create_publisher(MultiDOFJointTrajectory, leader_topic, PUBLISH_QOS)
+            self.pose_pub = self.create_publisher(PoseStamped, f"/{s.leader.name}/leader_pose", PUBLISH_QOS)
+        else:
+            subscribe_leader_state(self, leader_topic, self.clock, self._on_leader)
         self.pairs = StepPairs()                    # lock-step: fleet states and the leader's state
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.last_k = -1
         self._cache: bytes | None = None
-        self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)}), "
+        self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)})"
+                               f"{' and the leader ' + s.leader.name if with_leader else ''}, "
                                f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
 
     def reset(self) -> None:
-        for core in self.cores:
+        for core in self.cores + ([self.leader] if self.leader else []):
             core.controller.reset()
 
     # --- inputs -------------------------------------------------------------------
@@ -90,7 +110,7 @@ class FleetNode(Node):
         except ValueError as exc:
             self.get_logger().error(f"ignoring malformed fleet states: {exc}", throttle_duration_sec=1.0)
             return
-        if not self.lockstep:
+        if not self.lockstep and self.leader is None:
             self._step_realtime(k, rows)
             return
         if k == self.last_k:                  # the simulator's retry: the same answer again
@@ -99,6 +119,9 @@ class FleetNode(Node):
         if k < self.last_k:
             self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
             self.reset()
+        if self.leader is not None:
+            self._step_with_leader(k, rows)
+            return
         self.pairs.own[k] = rows
         self._try_step(k)
 
@@ -112,7 +135,7 @@ class FleetNode(Node):
     def _compute(self, rows: np.ndarray, ls: LeaderState) -> tuple[np.ndarray, np.ndarray]:
         """Every follower's (tau_u, tau_r) and desired point, as its follower node computes them."""
         tau, desired = np.empty((len(self.cores), 2)), np.empty((len(self.cores), 2))
-        for j, (core, i) in enumerate(zip(self.cores, self.indices)):
+        for j, (core, i) in enumerate(zip(self.cores, self.follower_indices)):
             tau[j], ref = core.step(as_measured(rows[i]), ls)
             desired[j] = ref.x, ref.y
         return tau, desired
@@ -123,6 +146,20 @@ class FleetNode(Node):
             tau, desired = self._compute(*pair)
             self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
             self.cmd_pub.publish(self._cache)
+
+    def _step_with_leader(self, k: int, rows: np.ndarray) -> None:
+        """The leader, then the followers on its state: the headless runner's step."""
+        tau0, ref0, ls = self.leader.step(self.clock.time(k), as_measured(rows[self.leader_index]))
+        stamp = self.clock.ns(k)
+        if self.state_pub.get_subscription_count():
+            self.state_pub.publish(msg.formation_state(stamp, self.scenario.leader.name, ls))
+        tau, desired = self._compute(rows, ls._replace(psi=heading_roundtrip(ls.psi)))
+        tau, desired = np.vstack([tau0, tau]), np.vstack([(ref0.x, ref0.y), desired])
+        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
+        self.cmd_pub.publish(self._cache)
+        if self.pose_pub.get_subscription_count():
+            x, y, psi = rows[self.leader_index][:3]
+            self.pose_pub.publish(msg.pose(stamp, x, y, heading_roundtrip(psi)))
 
     def _step_realtime(self, k: int, rows: np.ndarray) -> None:
         if not self.watch.fresh():
@@ -135,11 +172,16 @@ class FleetNode(Node):
 
 
 def main(argv=None) -> int:
-    """`fleet [--executor events|single] [--vessels a,b] --ros-args -p scenario:=FILE ...`"""
-    wanted, argv = pop_option(sys.argv if argv is None else argv, "--vessels", "")
+    """`fleet [--executor events|single] [--vessels a,b] [--with-leader] --ros-args -p scenario:=FILE ...`"""
+    argv = list(sys.argv if argv is None else argv)
+    with_leader = "--with-leader" in argv
+    if with_leader:
+        argv.remove("--with-leader")
+    wanted, argv = pop_option(argv, "--vessels", "")
 
     def make():
-        return FleetNode(group_names(load_scenario(scenario_argument(argv, "fleet")), wanted, "fleet"))
+        return FleetNode(group_names(load_scenario(scenario_argument(argv, "fleet")), wanted, "fleet"),
+                         with_leader=with_leader)
     return run_node(make, argv)
 
 
