@@ -3,7 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
-#                           [--recorder-nice N]
+#                           [--recorder-nice N] [--cpus LIST]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -16,12 +16,14 @@
 # The recorder runs at nice N (default 10, 0..19): it needs throughput, not latency, and
 # the simulator holds its next step while the recorder is 300 steps behind, so it loses nothing.
 # --in-process runs every node in one process on one executor instead (not recorded).
+# --cpus LIST runs the nodes (not the recorder) on those CPUs only (taskset -c LIST, e.g. 0):
+# a lock-step step hops from process to process, and on one core no hop wakes another core.
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -39,6 +41,7 @@ while [ $# -gt 0 ]; do
     --fleet-leader) fleet=true; fleet_leader=true; shift ;;
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
+    --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -48,6 +51,15 @@ done
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
 [[ "$recorder_nice" =~ ^[0-9]+$ ]] && [ "$recorder_nice" -le 19 ] \
   || { echo "error: --recorder-nice must be an integer in 0..19, got '$recorder_nice'" >&2; exit 2; }
+pin=()
+if [ -n "$cpus" ]; then
+  [[ "$cpus" =~ ^[0-9]+(-[0-9]+)?(,[0-9]+(-[0-9]+)?)*$ ]] \
+    || { echo "error: --cpus must be a CPU list such as 0 or 0,1 or 0-1, got '$cpus'" >&2; exit 2; }
+  command -v taskset >/dev/null || { echo "error: --cpus needs taskset (util-linux), which is not installed" >&2; exit 2; }
+  taskset -c "$cpus" true 2>/dev/null \
+    || { echo "error: --cpus $cpus: not CPUs this machine lets us use ($(nproc) online)" >&2; exit 2; }
+  pin=(taskset -c "$cpus")
+fi
 if $fleet; then
   $group && { echo "error: --fleet and --group-followers: choose one" >&2; exit 2; }
   $record && ! $inprocess && { echo "error: --fleet runs are not recorded (the fleet node has no per-vessel topics to record): add --no-record" >&2; exit 2; }
@@ -92,7 +104,7 @@ if $inprocess; then
   inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
   inproc_fleet=(); $fleet && inproc_fleet=(--fleet); $fleet_leader && inproc_fleet+=(--fleet-leader)
   echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
-  exec python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
+  exec "${pin[@]}" python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
 fi
 
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
@@ -136,24 +148,24 @@ fi
 while read -r vname role; do
   case "$role" in
     leader) $fleet_leader && continue
-            start "$vname" "$out/logs/$vname.log" "$bin_leader" --executor "$executor" --ros-args \
+            start "$vname" "$out/logs/$vname.log" "${pin[@]}" "$bin_leader" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
     follower) { $group || $fleet; } && continue
-              start "$vname" "$out/logs/$vname.log" "$bin_follower" --executor "$executor" --ros-args \
+              start "$vname" "$out/logs/$vname.log" "${pin[@]}" "$bin_follower" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
   esac
 done < <(echo "$info" | tail -n +2)
 if $fleet; then
   with_leader=(); $fleet_leader && with_leader=(--with-leader)
-  start fleet "$out/logs/fleet.log" "$bin_fleet" --executor "$executor" "${with_leader[@]}" --ros-args \
+  start fleet "$out/logs/fleet.log" "${pin[@]}" "$bin_fleet" --executor "$executor" "${with_leader[@]}" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
 fi
 if $group; then
-  start followers "$out/logs/followers.log" "$bin_followers" --executor "$executor" --ros-args \
+  start followers "$out/logs/followers.log" "${pin[@]}" "$bin_followers" --executor "$executor" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
 fi
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
-"$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
+"${pin[@]}" "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
   -p step_timeout_s:="$step_timeout" -p startup_timeout_s:="$startup_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
 sim_pid=$!

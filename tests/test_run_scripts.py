@@ -134,6 +134,24 @@ def test_fleet_leader_run_is_two_processes_and_equals_headless(repo, tmp_path, l
     assert not _no_orphans()
 
 
+def test_cpus_pins_every_node(repo, tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    r = _run(repo, p, "--no-record", "--cpus", "0", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    info = json.loads((tmp_path / "out" / "run_info.json").read_text())
+    assert info["cpu_affinity"] == [0] and all(v == 0 for v in info["missed_steps"].values())
+    assert_same_metrics(json.loads((tmp_path / "out" / "metrics.json").read_text()),
+                        run_headless(load_scenario(p)).metrics, tol=0.0)
+
+
+@pytest.mark.parametrize("cpus, expect", [("x", "--cpus must be a CPU list"), ("0,", "--cpus must be a CPU list"),
+                                          ("4096", "--cpus 4096: not CPUs this machine lets us use")])
+def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
+    r = _run(repo, "scenarios/straight_triangle.yaml", "--cpus", cpus)
+    assert r.returncode == 2 and expect in r.stderr
+
+
 @pytest.mark.parametrize("args, expect", [
     (["--fleet"], "--fleet runs are not recorded"),
     (["--fleet-leader"], "--fleet runs are not recorded"),

@@ -20,6 +20,8 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   lockstep_multiprocess_fleet_rtf  case 2, not recorded, through a fleet node
   lockstep_fleet_leader_rtf    both paper cases, not recorded, two processes: the simulator and
                                one fleet node that steers the leader too (--fleet-leader)
+  *_pinned_rtf                 lockstep_multiprocess_unrecorded and lockstep_fleet_leader with
+                               every node on CPU 0 (run_scenario.sh --cpus 0), both cases
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -83,14 +85,15 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
-                     rss: dict | None = None, tag="", group=False, fleet: bool | str = False) -> float:
+                     rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
+                     cpus: str = "") -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet]
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else [])
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -179,6 +182,15 @@ def main(argv: list[str] | None = None) -> int:
             res[f"lockstep_fleet_leader_rtf_{case}"] = multiprocess_rtf(
                 repo, _short(repo, case, duration, tmp), tmp, record=False, tag="_fleet_leader", fleet="leader")
         res["lockstep_fleet_leader_rtf"] = min(res[f"lockstep_fleet_leader_rtf_{c}"] for c in CASES)
+        for case in CASES:
+            print(f"  {case}: not recorded, every node on CPU 0 ...", file=sys.stderr, flush=True)
+            short = _short(repo, case, duration, tmp)
+            res[f"lockstep_multiprocess_unrecorded_pinned_rtf_{case}"] = multiprocess_rtf(
+                repo, short, tmp, record=False, tag="_pinned", cpus="0")
+            res[f"lockstep_fleet_leader_pinned_rtf_{case}"] = multiprocess_rtf(
+                repo, short, tmp, record=False, tag="_fleet_leader_pinned", fleet="leader", cpus="0")
+        for key in ("lockstep_multiprocess_unrecorded_pinned_rtf", "lockstep_fleet_leader_pinned_rtf"):
+            res[key] = min(res[f"{key}_{c}"] for c in CASES)
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)
@@ -222,6 +234,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{res['lockstep_multiprocess_fleet_rtf']:.1f}x")
     print("two processes, the leader in the fleet node (--fleet-leader, not recorded): "
           + ", ".join(f"{c} {res[f'lockstep_fleet_leader_rtf_{c}']:.1f}x" for c in CASES))
+    print("every node on CPU 0 (--cpus 0), not recorded: one process per node "
+          + ", ".join(f"{c} {res[f'lockstep_multiprocess_unrecorded_pinned_rtf_{c}']:.1f}x" for c in CASES)
+          + "; two processes (--fleet-leader) "
+          + ", ".join(f"{c} {res[f'lockstep_fleet_leader_pinned_rtf_{c}']:.1f}x" for c in CASES))
     print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^33}"
           f"{'one fleet node':^26}")
     print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"

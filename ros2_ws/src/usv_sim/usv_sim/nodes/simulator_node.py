@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -444,7 +445,8 @@ class SimulatorNode(Node):
                 Path(self.metrics_path).with_name("run_info.json").write_text(json.dumps({
                     "mode": "realtime" if self.realtime else "lockstep", "steps": self.k,
                     "sim_time_s": sim_t, "wall_time_s": wall, "real_time_factor": sim_t / max(wall, 1e-9),
-                    "recorder_wait_s": self.held_s, "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
+                    "recorder_wait_s": self.held_s, "cpu_affinity": sorted(os.sched_getaffinity(0)),
+                    "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
             missed = {k: v for k, v in metrics["missed_steps"].items() if v}
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
                                    f"({sim_t / max(wall, 1e-9):.1f}x real time)"
