@@ -126,3 +126,16 @@ def test_soak_script_checks_the_bag_and_reports_memory(repo, tmp_path):
     assert report["bag_files"] == 3 and not report["bag_files_unfinished"]      # [0, 15), [15, 30), [30, 40)
     assert report["bag_chunks"] >= 3 and 0 < report["chunk_index_mb_largest_file"] < report["chunk_index_mb_all_files"]
     assert "growth after warm-up" in r.stdout
+
+
+def test_fast_dds_loads_our_profile_without_errors(repo):
+    """scripts/fastdds_profiles.xml (0.1 s heartbeats) is what every node loads; a broken
+    file would only print an error and fall back to 3 s repairs, so check that it parses."""
+    import os
+    import sys
+    profile = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
+    assert profile == str(repo / "scripts" / "fastdds_profiles.xml")
+    code = "import rclpy; rclpy.init(); rclpy.create_node('profile_check'); print('ok')"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+    assert "XMLPARSER" not in r.stderr and "Error" not in r.stderr, r.stderr[-2000:]
