@@ -62,9 +62,9 @@ def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
     """Real-time factor of one headless run; kernels 'off' runs the Python reference."""
     s = load_scenario(scenario_path)
     with native.forced(kernels):
-        # untimed first: a cold first run (libraries, caches) measured 167x where the
-        # same run warm measures 240-320x, and a paper case takes a quarter of a second
-        run_headless(load_scenario(scenario_path), steps=min(s.steps, 500))
+        # untimed first: a paper case takes about a quarter of a second, and a cold first
+        # run (libraries, caches) read 167x in one bench run (docs/performance.md)
+        run_headless(s, steps=min(s.steps, 500))
         t0 = time.perf_counter()
         run_headless(s)
         return s.duration / (time.perf_counter() - t0)
@@ -157,14 +157,10 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S))
+        for key, typed in (("lockstep_ceiling", False), ("lockstep_ceiling_typed", True)):
+            probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed)
+            res[f"{key}_rtf"], res[f"{key}_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
         del os.environ["ROS_DOMAIN_ID"]
-        res["lockstep_ceiling_rtf"], res["lockstep_ceiling_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
-        os.environ["ROS_DOMAIN_ID"] = str(domain)
-        typed = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=True)
-        del os.environ["ROS_DOMAIN_ID"]
-        res["lockstep_ceiling_typed_rtf"] = typed["real_time_factor"]
-        res["lockstep_ceiling_typed_ms_per_step"] = typed["ms_per_step"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
         short = _short(repo, "straight_triangle", duration, tmp)
         recs, norecs = [], []
@@ -177,19 +173,15 @@ def main(argv: list[str] | None = None) -> int:
         res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
         res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
                                                                   fleet=True)
+        variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded, all three
+                    "lockstep_multiprocess_unrecorded_pinned_rtf": dict(cpus="0"),
+                    "lockstep_fleet_leader_pinned_rtf": dict(fleet="leader", cpus="0")}
         for case in CASES:
-            print(f"  {case}: simulator and one fleet node with the leader ...", file=sys.stderr, flush=True)
-            res[f"lockstep_fleet_leader_rtf_{case}"] = multiprocess_rtf(
-                repo, _short(repo, case, duration, tmp), tmp, record=False, tag="_fleet_leader", fleet="leader")
-        res["lockstep_fleet_leader_rtf"] = min(res[f"lockstep_fleet_leader_rtf_{c}"] for c in CASES)
-        for case in CASES:
-            print(f"  {case}: not recorded, every node on CPU 0 ...", file=sys.stderr, flush=True)
+            print(f"  {case}: two processes (--fleet-leader), and on CPU 0 (--cpus 0) ...", file=sys.stderr, flush=True)
             short = _short(repo, case, duration, tmp)
-            res[f"lockstep_multiprocess_unrecorded_pinned_rtf_{case}"] = multiprocess_rtf(
-                repo, short, tmp, record=False, tag="_pinned", cpus="0")
-            res[f"lockstep_fleet_leader_pinned_rtf_{case}"] = multiprocess_rtf(
-                repo, short, tmp, record=False, tag="_fleet_leader_pinned", fleet="leader", cpus="0")
-        for key in ("lockstep_multiprocess_unrecorded_pinned_rtf", "lockstep_fleet_leader_pinned_rtf"):
+            for key, how in variants.items():
+                res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, record=False, tag=f"_{key}", **how)
+        for key in variants:
             res[key] = min(res[f"{key}_{c}"] for c in CASES)
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]

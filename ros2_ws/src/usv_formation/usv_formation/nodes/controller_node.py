@@ -100,7 +100,8 @@ class ControllerNode(Node):
         if self.estimate_pub.get_subscription_count():
             out.append((self.estimate_pub, msg.wrench(stamp, frame, t["d_hat_u"], t["d_hat_v"], t["d_hat_r"])))
         if self.terms_pub.get_subscription_count():
-            out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
+            values = (t[n] for n in TERM_NAMES)
+            out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, values)))
         for pub, m in out:
             pub.publish(m)
         self._cache, self.last_k = out, k

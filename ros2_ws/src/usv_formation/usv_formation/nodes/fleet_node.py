@@ -148,8 +148,10 @@ class FleetNode(Node):
             self.cmd_pub.publish(self._cache)
 
     def _step_with_leader(self, k: int, rows: np.ndarray) -> None:
-        """The leader, then the followers on its state: the headless runner's step."""
-        tau0, ref0, ls = self.leader.step(self.clock.time(k), as_measured(rows[self.leader_index]))
+        """The leader (its path, eq. 45/46), then the followers on its state (eq. 6, in
+        FollowerControl): the headless runner's step."""
+        own = as_measured(rows[self.leader_index])
+        tau0, ref0, ls = self.leader.step(self.clock.time(k), own)
         stamp = self.clock.ns(k)
         if self.state_pub.get_subscription_count():
             self.state_pub.publish(msg.formation_state(stamp, self.scenario.leader.name, ls))
@@ -158,8 +160,7 @@ class FleetNode(Node):
         self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
         self.cmd_pub.publish(self._cache)
         if self.pose_pub.get_subscription_count():
-            x, y, psi = rows[self.leader_index][:3]
-            self.pose_pub.publish(msg.pose(stamp, x, y, heading_roundtrip(psi)))
+            self.pose_pub.publish(msg.pose(stamp, own[0], own[1], own[2]))
 
     def _step_realtime(self, k: int, rows: np.ndarray) -> None:
         if not self.watch.fresh():

@@ -2,8 +2,8 @@
 
 Why: rclpy turns every message into a C struct to publish it and back into a Python
 object to deliver it.  For the lock-step graph that conversion, not DDS, was most of
-a step: its chain probe ran at 4.2-5.0x with message objects and at 9.9-10.2x with the
-same messages as bytes (docs/performance.md).  So the nodes publish bytes
+a step: its chain probe (bench keys lockstep_ceiling_typed_rtf and lockstep_ceiling_rtf,
+docs/performance.md) runs about twice as fast with the same messages as bytes.  So the nodes publish bytes
 (`Publisher.publish` takes a serialized message as it is) and subscribe with
 `raw=True`; on the wire nothing changes, and any other ROS 2 node (a typed
 subscriber, a recorder) sees ordinary nav_msgs/Odometry, geometry_msgs/WrenchStamped ...
@@ -179,11 +179,16 @@ def wrench_stamped_bytes(stamp_ns: int, frame_id: str, force, torque) -> bytes:
     return Writer().header(stamp_ns, frame_id).f64(*force, *torque).bytes()
 
 
+def _header_and_doubles(data: bytes, what: str, n: int) -> tuple[int, tuple[float, ...]]:
+    """(stamp [ns], the n float64 after it) of a message that is a Header and n float64."""
+    r = Reader(data, what)
+    stamp, _ = r.header()
+    return stamp, r.f64(n)
+
+
 def read_wrench_stamped(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
     """(stamp [ns], force xyz, torque xyz)."""
-    r = Reader(data, "geometry_msgs/WrenchStamped")
-    stamp, _ = r.header()
-    w = r.f64(6)
+    stamp, w = _header_and_doubles(data, "geometry_msgs/WrenchStamped", 6)
     return stamp, w[:3], w[3:]
 
 
@@ -194,9 +199,7 @@ def pose_stamped_bytes(stamp_ns: int, frame_id: str, position, orientation) -> b
 
 def read_pose_stamped(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
     """(stamp [ns], position xyz, orientation xyzw)."""
-    r = Reader(data, "geometry_msgs/PoseStamped")
-    stamp, _ = r.header()
-    p = r.f64(7)
+    stamp, p = _header_and_doubles(data, "geometry_msgs/PoseStamped", 7)
     return stamp, p[:3], p[3:]
 
 

@@ -55,9 +55,6 @@ class StepClock:
         ns = k * self.dt_ns
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
-    def step_of(self, stamp: Time) -> int:
-        return self.step_of_ns(stamp.sec * 1_000_000_000 + stamp.nanosec)
-
     def step_of_ns(self, ns: int) -> int:
         return (ns + self.dt_ns // 2) // self.dt_ns
 
