@@ -18,10 +18,11 @@ from usv_formation.analyze import load_run, metrics_of
 from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text
 from usv_formation.bag.reader import BagError, bag_pieces, read_bag
 from usv_formation.bag.writer import BagWriter
-from usv_formation.core.runner import run_headless
+from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.recorder_node import RecorderNode, expected_topics
 from usv_sim.core.scenario import load_scenario
+from usv_sim.nodes.messages import TRUTH_FIELDS
 from rclpy.parameter import Parameter
 
 REPO = Path(__file__).resolve().parents[1]
@@ -109,25 +110,33 @@ def test_independent_decoder_reads_what_was_sent(recorded):
     scen, bag_path, _ = recorded
     headless = run_headless(load_scenario(scen))
     names = [v.name for v in headless.scenario.vessels]
-    truth = {nm: [] for nm in names}
-    cmds = {nm: [] for nm in names}
+    rows = []
     with open(bag_path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_header().profile == "ros2"
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
-            vessel, _, leaf = channel.topic.strip("/").partition("/")
-            if leaf == "ground_truth":
-                truth[vessel].append((decoded.pose.pose.position.x, decoded.pose.pose.position.y,
-                                      decoded.twist.twist.linear.x, decoded.twist.twist.angular.z))
+            if channel.topic == "/simulator/truth":
+                assert list(decoded.name) == [f"{nm}/{f}" for nm in names for f in TRUTH_FIELDS]
                 assert message.log_time == decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec
-            elif leaf == "applied_wrench":
-                cmds[vessel].append((decoded.wrench.force.x, decoded.wrench.torque.z))
-    for i, nm in enumerate(names):
-        got = np.array(truth[nm])
-        assert np.array_equal(got[:, :2], headless.series[:, i, :2])
-        assert np.array_equal(got[:, 2], headless.series[:, i, 3]) and np.array_equal(got[:, 3], headless.series[:, i, 5])
-        assert np.array_equal(np.array(cmds[nm]), headless.series[:, i, 8:10])
+                rows.append(np.reshape(decoded.position, (len(names), len(TRUTH_FIELDS))))
+    got = np.array(rows)                                      # (K, n, fields)
+    assert len(got) == len(headless.series)
+    for col, field in enumerate(TRUTH_FIELDS):       # true state, true disturbance, applied wrench
+        assert np.array_equal(got[:, :, col], headless.series[:, :, SERIES.index(field)]), field
+
+
+def test_analyze_reads_the_headless_series(recorded):
+    """load_run: true state, applied wrench, true disturbance (/simulator/truth) and the observer's
+    estimate (control_terms) are the headless run's, bit for bit."""
+    scen, bag_path, _ = recorded
+    headless = run_headless(load_scenario(scen))
+    run = load_run(bag_path)
+    col = {f: SERIES.index(f) for f in SERIES}
+    assert np.array_equal(run.state[:, :, [0, 1, 3, 4, 5]], headless.series[:, :, [col[f] for f in "xyuvr"]])
+    assert np.array_equal(run.tau, headless.series[:, :, [col["tau_u"], col["tau_r"]]])
+    assert np.array_equal(run.d_true, headless.series[:, :, [col["d_u"], col["d_v"], col["d_r"]]])
+    assert np.array_equal(run.d_hat, headless.series[:, :, [col["d_hat_u"], col["d_hat_v"], col["d_hat_r"]]])
 
 
 def test_analyze_gives_the_live_metrics(recorded):

@@ -6,9 +6,11 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rosutil import private_domain
+from usv_formation.analyze import load_run
 from usv_formation.bag.reader import read_bag
 from usv_formation.nodes.recorder_node import expected_topics
 from usv_sim.core.scenario import load_scenario
@@ -198,11 +200,11 @@ def test_realtime_lost_commands_give_zero_thrust_and_bounded_drift(tmp_path, sce
     assert run.returncode == 1                            # follower_1 stopped before the end
     m = json.loads((out / "metrics.json").read_text())
     assert m["missed_steps"]["follower_1"] > 0
-    bag = read_bag(out / "straight_triangle.mcap")
-    applied = bag.decoded("/follower_1/applied_wrench")
-    tail = applied[-50:]                                  # the last half second: nothing is steering it
-    assert all(msg.wrench.force.x == 0.0 and msg.wrench.torque.z == 0.0 for _, msg in tail)
-    truth = [m.pose.pose.position for _, m in bag.decoded("/follower_1/ground_truth")]
+    run_ = load_run(out / "straight_triangle.mcap")
+    i = run_.names.index("follower_1")
+    tail = run_.tau[-50:, i]                              # the last half second: nothing is steering it
+    assert np.all(tail == 0.0)
+    xy = run_.state[:, i, :2]
     # unpowered under 1 N mean surge disturbance it drifts slowly: stays within 10 m of its last pose
-    k = len(truth) - len(tail) - 200
-    assert ((truth[-1].x - truth[k].x) ** 2 + (truth[-1].y - truth[k].y) ** 2) ** 0.5 < 10.0
+    k = len(xy) - len(tail) - 200
+    assert np.hypot(*(xy[-1] - xy[k])) < 10.0

@@ -1,8 +1,8 @@
 """`analyze BAG.mcap [--compare OTHER.mcap] [--out DIR]`: metrics and figures from a bag.
 
 Reads a recorded run without a live ROS graph and
-  * recomputes metrics.json from the true state (`ground_truth`), the desired
-    points (`desired_pose`), the applied commands (`applied_wrench`) and the missed
+  * recomputes metrics.json from the true state and the applied commands
+    (`/simulator/truth`), the desired points (`desired_pose`) and the missed
     steps (`/simulator/missed`), with the same accumulator the live run used, so the
     numbers equal the live run's;
   * draws the paper's figures as PNG: trajectories (Fig. 2/7), states against
@@ -25,9 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
-from usv_sim.core.world import quaternion_to_yaw
+from usv_sim.nodes.messages import TRUTH_TOPIC, truth_of
 
 from .bag.reader import BagContents, BagError, read_bag
+
+
+D_HAT = ("d_hat_u", "d_hat_v", "d_hat_r")     # the observer's estimate in control_terms
 
 
 @dataclass
@@ -61,31 +64,30 @@ def load_run(path) -> Run:
     def steps(topic):
         return [(int((lt + dt_ns // 2) // dt_ns), m) for lt, m in bag.decoded(topic)] if topic in bag.topics else []
 
-    truth = [steps(f"/{nm}/ground_truth") for nm in names]
-    K = min((max((k for k, _ in tr), default=-1) + 1) for tr in truth)
+    truth = []
+    for lt, data in bag.messages.get(TRUTH_TOPIC, ()):
+        try:
+            truth.append(((lt + dt_ns // 2) // dt_ns, *truth_of(data, names)[1:]))
+        except ValueError as exc:
+            raise BagError(f"{path}: {exc}") from None
+    K = max((k for k, *_ in truth), default=-1) + 1
     if K <= 0:
-        raise BagError(f"{path}: no ground_truth messages: nothing to analyze")
+        raise BagError(f"{path}: no {TRUTH_TOPIC} messages: nothing to analyze")
     state = np.full((K, n, 6), np.nan)
     desired = np.full((K, n, 2), np.nan)
     tau = np.zeros((K, n, 2))
     d_true = np.full((K, n, 3), np.nan)
     d_hat = np.full((K, n, 3), np.nan)
     missed = np.zeros((K, n), bool)
+    for k, x, d, applied in truth:
+        state[k], d_true[k], tau[k] = x, d, applied
     for i, nm in enumerate(names):
-        for k, m in truth[i]:
-            if k < K:
-                p, q, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-                state[k, i] = (p.x, p.y, quaternion_to_yaw(q.z, q.w), tw.linear.x, tw.linear.y, tw.angular.z)
         for k, m in steps(f"/{nm}/desired_pose"):
             if k < K:
                 desired[k, i] = (m.pose.position.x, m.pose.position.y)
-        for k, m in steps(f"/{nm}/applied_wrench"):
-            if k < K:
-                tau[k, i] = (m.wrench.force.x, m.wrench.torque.z)
-        for src, dst in ((f"/{nm}/disturbance", d_true), (f"/{nm}/disturbance_estimate", d_hat)):
-            for k, m in steps(src):
-                if k < K:
-                    dst[k, i] = (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+        for k, m in steps(f"/{nm}/control_terms"):
+            if k < K and D_HAT[-1] in m.name:
+                d_hat[k, i] = [m.position[m.name.index(name)] for name in D_HAT]
     if "/simulator/missed" in bag.topics:
         for _, m in bag.decoded("/simulator/missed"):
             k, idx = m.data[0], list(m.data[1:])

@@ -126,8 +126,8 @@ def main(argv=None) -> int:
             continue
         chunks += n
         index_bytes.append(held)
-    per_step = {t: c for t, c in counts.items() if t.endswith(("/odom", "/ground_truth", "/cmd_wrench", "/desired_pose",
-                                                                "/applied_wrench", "/formation_state"))}
+    per_step = {t: c for t, c in counts.items() if t.endswith(("/odom", "/truth", "/cmd_wrench", "/desired_pose",
+                                                                "/formation_state"))}
     short = {t: c for t, c in per_step.items() if c != steps}
     size = sum(p.stat().st_size for p in pieces)
     ok = bool(pieces) and not short and backwards == 0 and not unfinished

@@ -3,8 +3,9 @@
 A thin adapter over usv_formation.core.formation (no control maths here).  A node
 runs in its vessel's namespace (`-r __ns:=/follower_1`) and uses relative topics:
 it subscribes to `odom`, and per control step publishes `cmd_wrench` and
-`desired_pose` (what the simulator waits for), then the diagnostics
-`disturbance_estimate` and `control_terms` when anything subscribes to them.
+`desired_pose` (what the simulator waits for), then the diagnostic `control_terms`
+(the observer's estimate d_hat, eq. (9), and the law's inner terms, in one message)
+when anything subscribes to it.
 
 Steps are identified by their stamp (messages.StepClock).  The same step received
 twice (the simulator's retry) is answered again from a cache, bit for bit; a step
@@ -24,7 +25,7 @@ from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
 from usv_sim.nodes import messages as msg
 from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, subscribe_decoded
 
-TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
+TERM_NAMES = ("d_hat_u", "d_hat_v", "d_hat_r", "xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
               "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
 
 
@@ -59,7 +60,6 @@ class ControllerNode(Node):
 
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
         self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", PUBLISH_QOS)
-        self.estimate_pub = self.create_publisher(WrenchStamped, "disturbance_estimate", PUBLISH_QOS)
         self.terms_pub = self.create_publisher(JointState, "control_terms", PUBLISH_QOS)
         subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -93,12 +93,9 @@ class ControllerNode(Node):
     def answer(self, k: int, tau, ref, first=()) -> None:
         """Publish step k's outputs (`first` before the command), diagnostics last; cache them."""
         stamp = self.clock.ns(k)
-        frame = f"{self.vessel.name}/base_link"
         out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
                              (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
         t = self.controller.terms
-        if self.estimate_pub.get_subscription_count():
-            out.append((self.estimate_pub, msg.wrench(stamp, frame, t["d_hat_u"], t["d_hat_v"], t["d_hat_r"])))
         if self.terms_pub.get_subscription_count():
             values = (t[n] for n in TERM_NAMES)
             out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, values)))

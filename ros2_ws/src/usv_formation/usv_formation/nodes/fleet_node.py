@@ -20,7 +20,7 @@ messages per step.  It publishes the leader's `formation_state` and `leader_pose
 while anything subscribes (tools).
 
 What a follower node has and this one has not: per-vessel `cmd_wrench`,
-`desired_pose`, `disturbance_estimate` and `control_terms` topics (so runs through
+`desired_pose` and `control_terms` topics (so runs through
 it are not recorded: run_scenario.sh --fleet needs --no-record) and run-time gain
 parameters.  Lock-step and real time behave as in follower_node: a repeated step is
 answered from a cache, bit for bit; in real time a leader state older than

@@ -45,6 +45,7 @@ from rclpy.task import Future
 from std_msgs.msg import Bool, UInt64
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.nodes.messages import TRUTH_TOPIC
 from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, make_executor, pop_executor_arg, spin_until_done
 
 from ..bag.definitions import msg_text, normalize
@@ -56,10 +57,9 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
-    "odom": "nav_msgs/msg/Odometry", "ground_truth": "nav_msgs/msg/Odometry",
-    "disturbance": "geometry_msgs/msg/WrenchStamped", "applied_wrench": "geometry_msgs/msg/WrenchStamped",
+    "odom": "nav_msgs/msg/Odometry",
     "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
-    "disturbance_estimate": "geometry_msgs/msg/WrenchStamped", "control_terms": "sensor_msgs/msg/JointState",
+    "control_terms": "sensor_msgs/msg/JointState",
 }
 LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}
@@ -67,7 +67,8 @@ LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory
 
 def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
     """(topic -> type for everything the graph publishes, the per-step topics among them)."""
-    topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray"}
+    topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
+              TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
     for v in scenario.vessels:
         topics.update({f"/{v.name}/{t}": ty for t, ty in VESSEL_TOPICS.items()})
     topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})

@@ -24,6 +24,7 @@ encapsulation), never struct.error.  This module does not import rclpy.
 """
 from __future__ import annotations
 
+import functools
 import struct
 
 import numpy as np
@@ -259,11 +260,20 @@ def read_float64_array(data: bytes) -> tuple[list[tuple[str, int, int]], int, np
     return dims, offset, r.f64_array(r.count())
 
 
-def joint_state_bytes(stamp_ns: int, frame_id: str, names, positions) -> bytes:
-    """sensor_msgs/JointState: header, name[], position[], velocity[] and effort[] empty."""
-    w = Writer().header(stamp_ns, frame_id).u32(len(names))
+@functools.lru_cache(maxsize=64)
+def _joint_state_head(frame_id: str, names: tuple[str, ...]) -> bytes:
+    """A JointState's header (stamp 0) and name[]: the same every step, so written once."""
+    w = Writer().header(0, frame_id).u32(len(names))
     for name in names:
         w.string(name)
+    return w.bytes()
+
+
+def joint_state_bytes(stamp_ns: int, frame_id: str, names, positions) -> bytes:
+    """sensor_msgs/JointState: header, name[], position[], velocity[] and effort[] empty."""
+    w = Writer()
+    w.buf = bytearray(_joint_state_head(frame_id, tuple(names)))
+    struct.pack_into("<iI", w.buf, 4, *divmod(int(stamp_ns), 1_000_000_000))
     w.u32(len(positions)).f64_array(np.asarray(positions, dtype=np.float64))
     w.u32(0).u32(0)
     return w.bytes()

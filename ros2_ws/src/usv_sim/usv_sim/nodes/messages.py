@@ -7,15 +7,18 @@ Topics and their meaning (README.md has the full graph):
   /clock                         rosgraph_msgs/Clock        simulation time t_k = k h
   <vessel>/odom                  nav_msgs/Odometry          measured state: pose in `map`
                                                              (REP-103/105), twist in <vessel>/base_link
-  <vessel>/disturbance           geometry_msgs/WrenchStamped true d: force.x = d_u, force.y = d_v, torque.z = d_r
   <vessel>/cmd_wrench            geometry_msgs/WrenchStamped force.x = tau_u [N], torque.z = tau_r [N m]
   <vessel>/desired_pose          geometry_msgs/PoseStamped  reference point (leader: path; follower: eq. 6)
-  <vessel>/disturbance_estimate  geometry_msgs/WrenchStamped observer estimate d_hat, eq. (9)
-  <vessel>/control_terms         sensor_msgs/JointState     sliding surfaces, virtual velocities, ... (name, position)
+  <vessel>/control_terms         sensor_msgs/JointState     observer estimate d_hat (eq. 9), sliding surfaces,
+                                                             virtual velocities, ... (name, position)
   <leader>/formation_state       trajectory_msgs/MultiDOFJointTrajectory, one point: the leader's pose,
                                  world velocity (linear x, y; angular z = r) and world acceleration
                                  (linear x, y; angular z = r') -- what eq. (6) needs, twice differentiated
   <leader>/leader_pose           geometry_msgs/PoseStamped  the leader's pose, for tools
+  /simulator/truth               sensor_msgs/JointState     what happened in step k, every vessel in one
+                                 message (name "<vessel>/<field>", position): the true state at t_k,
+                                 the true disturbance d(t_k) and the wrench the actuators applied
+                                 (TRUTH_FIELDS); published while anything subscribes (a recorder)
 The fleet interface (the `fleet` node, `run_scenario.sh --fleet`): many followers in one
 node, one message each way per step instead of one per vessel (fleet_states, fleet_commands):
   /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
@@ -38,6 +41,10 @@ WORLD_FRAME = "map"
 FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC, FLEET_MEMBERS_TOPIC = "/fleet/odom", "/fleet/cmd", "/fleet/members"
 STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r")
 COMMAND_COLUMNS = ("index", "tau_u", "tau_r", "x_d", "y_d")
+TRUTH_TOPIC = "/simulator/truth"
+# per vessel, in this order: true state, true disturbance (force.x, force.y, torque.z of
+# eq. (1)), applied wrench (after the actuator limits)
+TRUTH_FIELDS = STATE_COLUMNS + ("d_u", "d_v", "d_r", "tau_u", "tau_r")
 
 
 class StepClock:
@@ -172,3 +179,27 @@ def fleet_commands_of(m: bytes, n: int) -> tuple[int, np.ndarray, np.ndarray, np
     if not np.all((idx >= 0) & (idx < n) & (idx == np.floor(idx))):
         raise ValueError(f"{FLEET_COMMAND_TOPIC}: vessel indices {idx.tolist()} not all in 0..{n - 1}")
     return k, idx.astype(int), rows[:, 1:3], rows[:, 3:5]
+
+
+def truth_names(vessels) -> tuple[str, ...]:
+    """The joint names of a truth message: "<vessel>/<field>" for every vessel and TRUTH_FIELDS."""
+    return tuple(f"{v}/{f}" for v in vessels for f in TRUTH_FIELDS)
+
+
+def truth(stamp_ns: int, names: tuple[str, ...], state: np.ndarray, d: np.ndarray, applied: np.ndarray) -> bytes:
+    """Step k of every vessel -- true state (n, 6), true disturbance (n, 3), applied wrench
+    (n, 2) -- as one serialized JointState with `names` = truth_names(vessels)."""
+    values = np.concatenate([np.asarray(state, float), np.asarray(d, float), np.asarray(applied, float)], axis=1)
+    return cdr.joint_state_bytes(stamp_ns, WORLD_FRAME, names, values.ravel())
+
+
+def truth_of(data: bytes, vessels) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """(stamp [ns], state (n, 6), disturbance (n, 3), applied (n, 2)) of truth(); ValueError
+    if its names are not truth_names(vessels)."""
+    stamp, names, values = cdr.read_joint_state(data)
+    want = truth_names(vessels)
+    if tuple(names) != want or len(values) != len(want):
+        raise ValueError(f"{TRUTH_TOPIC}: expected {len(want)} values named {want[0]} ... {want[-1]}, "
+                         f"got {len(values)} values for {len(names)} names")
+    rows = np.asarray(values, float).reshape(len(vessels), len(TRUTH_FIELDS))
+    return stamp, rows[:, :6], rows[:, 6:9], rows[:, 9:11]

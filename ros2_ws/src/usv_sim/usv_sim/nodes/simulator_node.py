@@ -2,7 +2,7 @@
 
 A thin adapter over usv_sim.core.plant.FleetPlant (no plant maths here).
 
-Lock-step (default): publish step k (clock, each vessel's odom and true disturbance),
+Lock-step (default): publish step k (clock, each vessel's odom),
 wait for every vessel's cmd_wrench(k) and desired_pose(k), integrate, publish k+1.
   * Messages lost at start-up are recovered: after `retry_s` without an answer the
     simulator publishes step k again for the vessels that have not answered.
@@ -15,8 +15,9 @@ Real time (`realtime:=true`): steps on the wall clock at `rate` x real time; eac
 vessel holds its last command, and one older than `cmd_timeout_s` gives zero thrust.
 
 For a recorder (`wait_for_recorder:=true`) it waits for `/recorder/ready` before
-step 0, publishes per vessel `ground_truth` (true state) and `applied_wrench` (what
-the actuators delivered) while they are subscribed, `/simulator/missed` ([step, indices of
+step 0, publishes `/simulator/truth` while it is subscribed (after integrating step k:
+every vessel's true state at t_k, true disturbance d(t_k) and the wrench its actuators
+delivered, in one message), `/simulator/missed` ([step, indices of
 vessels given zero thrust]) on degraded steps, and at the end `/simulator/done` (the
 step count, latched), waiting until subscribers have acknowledged everything.
 
@@ -45,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, Int32MultiArray, UInt64
 
 from usv_sim.core.metrics import MetricsAccumulator, write_metrics
@@ -103,10 +105,10 @@ class SimulatorNode(Node):
         self.acc = MetricsAccumulator(self.names, [v.role for v in s.vessels], s.control_period, s.band_m)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
         self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", PUBLISH_QOS) for nm in self.names]
-        self.dist_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/disturbance", PUBLISH_QOS) for nm in self.names]
-        self.truth_pubs = [self.create_publisher(Odometry, f"/{nm}/ground_truth", PUBLISH_QOS) for nm in self.names]
-        self.applied_pubs = [self.create_publisher(WrenchStamped, f"/{nm}/applied_wrench", PUBLISH_QOS)
-                             for nm in self.names]
+        # for a recorder: one message per step for the whole fleet, not three per vessel
+        # (each message costs its sender and the recorder alike; docs/performance.md)
+        self.truth_pub = self.create_publisher(JointState, msg.TRUTH_TOPIC, PUBLISH_QOS)
+        self.truth_names = msg.truth_names(self.names)
         self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", PUBLISH_QOS)
         self.done_pub = self.create_publisher(UInt64, "/simulator/done", LATCHED)
         self.recorder_ready = not self.wait_for_recorder
@@ -222,8 +224,6 @@ class SimulatorNode(Node):
         if self._measured_k != self.k:      # a retry republishes the same measurement (same noise)
             self._measured, self._measured_k = self.plant.measure(), self.k
         measured = self._measured
-        d = self.plant.true_disturbance()
-        # what the controllers wait for first; the recorder's extras after
         fleet = False
         for i in vessels:
             if self.odom_pubs[i].get_subscription_count():
@@ -231,11 +231,6 @@ class SimulatorNode(Node):
             fleet |= bool(self.in_fleet[i])
         if fleet and self.fleet_pub.get_subscription_count():
             self.fleet_pub.publish(msg.fleet_states(self.k, measured))
-        for i in vessels:
-            if self.truth_pubs[i].get_subscription_count():
-                self.truth_pubs[i].publish(msg.odometry(stamp, self.names[i], self.plant.x[i]))
-            if self.dist_pubs[i].get_subscription_count():      # for the recorder and tools only
-                self.dist_pubs[i].publish(msg.wrench(stamp, f"{self.names[i]}/base_link", *d[i]))
         self._last_publish_wall = time.monotonic()
 
     def _skipped(self) -> np.ndarray:
@@ -319,6 +314,9 @@ class SimulatorNode(Node):
         desired = np.where(missing[:, None] & ~self.has_desired[:, None], self.last_desired, self.desired)
         self.last_desired = np.where(self.has_desired[:, None], self.desired, self.last_desired)
         err = np.hypot(self.plant.x[:, 0] - desired[:, 0], self.plant.x[:, 1] - desired[:, 1])
+        truth = self.truth_pub.get_subscription_count() > 0
+        if truth:
+            x_k, d_k = self.plant.x.copy(), self.plant.true_disturbance()
         try:
             applied = self.plant.step(tau)
         except DivergenceError as exc:
@@ -327,10 +325,8 @@ class SimulatorNode(Node):
             return
         self.acc.add(err, applied, missing)
         # step k's record goes out before step k+1: a split bag cuts files at step boundaries
-        stamp = self.clock.ns(self.k)
-        for i, pub in enumerate(self.applied_pubs):
-            if pub.get_subscription_count():
-                pub.publish(msg.command(stamp, self.names[i], *applied[i]))
+        if truth:
+            self.truth_pub.publish(msg.truth(self.clock.ns(self.k), self.truth_names, x_k, d_k, applied))
         if missing.any():
             # [step, vessel indices...]: self-describing, whatever order topics arrive in
             self.missed_pub.publish(Int32MultiArray(data=[int(self.k)] + [int(i) for i in np.nonzero(missing)[0]]))
@@ -455,8 +451,7 @@ class SimulatorNode(Node):
         self.done_pub.publish(UInt64(data=self.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
         deadline = time.monotonic() + 3.0
-        for pub in [self.done_pub, self.fleet_pub, *self.odom_pubs, *self.truth_pubs, *self.applied_pubs, *self.dist_pubs,
-                    self.missed_pub, self.clock_pub]:
+        for pub in [self.done_pub, self.fleet_pub, *self.odom_pubs, self.truth_pub, self.missed_pub, self.clock_pub]:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
                 self.get_logger().warning("not every subscriber acknowledged the last messages")
