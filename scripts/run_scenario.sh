@@ -3,7 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
-#                           [--recorder-nice N] [--cpus LIST]
+#                           [--recorder-nice N] [--cpus LIST] [--low-latency]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -18,12 +18,14 @@
 # --in-process runs every node in one process on one executor instead (not recorded).
 # --cpus LIST runs the nodes (not the recorder) on those CPUs only (taskset -c LIST, e.g. 0):
 # a lock-step step hops from process to process, and on one core no hop wakes another core.
+# --low-latency keeps idle CPUs polling, not halted, while the run lasts (holds
+# /dev/cpu_dma_latency at 0 us: needs root; idle CPUs spin meanwhile). Not with --in-process.
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus=""
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -42,6 +44,7 @@ while [ $# -gt 0 ]; do
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
+    --low-latency) lowlat=true; shift ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -101,6 +104,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 
 if $inprocess; then
   $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
+  $lowlat && { echo "error: --low-latency is for runs across processes, not --in-process" >&2; exit 2; }
   inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
   inproc_fleet=(); $fleet && inproc_fleet=(--fleet); $fleet_leader && inproc_fleet+=(--fleet-leader)
   echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
@@ -135,6 +139,16 @@ start() {  # start NAME LOGFILE CMD...
   "$@" >"$log" 2>&1 &
   pids+=($!); names+=("$nm")
 }
+if $lowlat; then
+  start cpu_latency "$out/logs/cpu_latency.log" python -m usv_sim.cpu_latency
+  for _ in $(seq 1 100); do
+    grep -q '^holding' "$out/logs/cpu_latency.log" 2>/dev/null && break
+    kill -0 "${pids[-1]}" 2>/dev/null || break
+    sleep 0.1
+  done
+  grep -q '^holding' "$out/logs/cpu_latency.log" 2>/dev/null \
+    || { cat "$out/logs/cpu_latency.log" >&2; echo "error: --low-latency: could not hold the CPUs awake" >&2; exit 2; }
+fi
 echo "[run] scenario $name, domain $ROS_DOMAIN_ID, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
 lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
 rec_pid="" wait_rec=false

@@ -1,5 +1,7 @@
 """scripts/run_scenario.sh as a user runs it: one process per node, parity, clean exit."""
 import json
+import os
+import struct
 import subprocess
 
 import pytest
@@ -152,6 +154,38 @@ def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
     assert r.returncode == 2 and expect in r.stderr
 
 
+def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_path):
+    """--low-latency: the holder writes 0 us, the simulator records the bound in force, and the
+    holder is gone after the run (a file stands in for /dev/cpu_dma_latency)."""
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    dev = tmp_path / "cpu_dma_latency"
+    dev.write_bytes(struct.pack("<i", 2_000_000_000))
+    env = dict(os.environ, USV_CPU_LATENCY_DEVICE=str(dev))
+    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-record", "--low-latency",
+                        "--out", str(tmp_path / "out")], cwd=repo, capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    info = json.loads((tmp_path / "out" / "run_info.json").read_text())
+    assert info["cpu_dma_latency_us"] == 0 and all(v == 0 for v in info["missed_steps"].values())
+    assert_same_metrics(json.loads((tmp_path / "out" / "metrics.json").read_text()),
+                        run_headless(load_scenario(p)).metrics, tol=0.0)
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert "usv_sim.cpu_latency" not in ps and not _no_orphans()
+
+
+@pytest.mark.parametrize("args, env, expect", [
+    (["--low-latency"], {"USV_CPU_LATENCY_DEVICE": "/nonexistent/cpu_dma_latency"},
+     "error: --low-latency: cannot hold /nonexistent/cpu_dma_latency: No such file or directory"),
+    (["--low-latency", "--in-process"], {}, "--low-latency is for runs across processes, not --in-process"),
+])
+def test_low_latency_refuses_what_it_cannot_do(repo, tmp_path, args, env, expect):
+    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), "scenarios/straight_triangle.yaml", *args,
+                        "--out", str(tmp_path / "out")], cwd=repo, capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, **env))
+    assert r.returncode == 2 and expect in r.stderr, r.stderr[-2000:]
+    assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
+
+
 @pytest.mark.parametrize("args, expect", [
     (["--fleet"], "--fleet runs are not recorded"),
     (["--fleet-leader"], "--fleet runs are not recorded"),
@@ -160,3 +194,19 @@ def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
 def test_fleet_needs_an_unrecorded_run(repo, args, expect):
     r = _run(repo, "scenarios/straight_triangle.yaml", *args)
     assert r.returncode == 2 and expect in r.stderr
+
+
+def test_cpu_latency_held_asks_for_zero_and_says_why_it_cannot(tmp_path, monkeypatch):
+    """bench.py's chain probe holds the bound in-process: cpu_latency.held()."""
+    from usv_sim import cpu_latency
+    dev = tmp_path / "cpu_dma_latency"
+    dev.write_bytes(struct.pack("<i", 2_000_000_000))
+    monkeypatch.setenv("USV_CPU_LATENCY_DEVICE", str(dev))
+    assert cpu_latency.current_us() == 2_000_000_000
+    with cpu_latency.held():
+        assert cpu_latency.current_us() == 0
+    monkeypatch.setenv("USV_CPU_LATENCY_DEVICE", str(tmp_path / "missing"))
+    assert cpu_latency.current_us() is None
+    with pytest.raises(cpu_latency.Unavailable, match="cannot hold .*missing: No such file or directory"):
+        with cpu_latency.held():
+            pass

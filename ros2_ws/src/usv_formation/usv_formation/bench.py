@@ -22,6 +22,11 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                one fleet node that steers the leader too (--fleet-leader)
   *_pinned_rtf                 lockstep_multiprocess_unrecorded and lockstep_fleet_leader with
                                every node on CPU 0 (run_scenario.sh --cpus 0), both cases
+  *_lowlat_rtf                 with idle CPUs polling instead of halting (run_scenario.sh
+                               --low-latency; needs root, else skipped): lockstep_multiprocess
+                               (recorded), lockstep_multiprocess_unrecorded, lockstep_grouped (the
+                               followers in one process, not recorded), lockstep_fleet_leader and
+                               lockstep_ceiling; recorder_overhead_lowlat_pct from the first two
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -29,6 +34,7 @@ Numbers vary with the machine and its load: compare ratios from one run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -37,6 +43,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from usv_sim import cpu_latency
 from usv_sim.core import native
 from usv_sim.core.scenario import load_scenario
 
@@ -86,14 +93,14 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
-                     cpus: str = "") -> float:
+                     cpus: str = "", low_latency: bool = False) -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else [])
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else []) + (["--low-latency"] if low_latency else [])
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -157,8 +164,20 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        for key, typed in (("lockstep_ceiling", False), ("lockstep_ceiling_typed", True)):
-            probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed)
+        try:
+            with cpu_latency.held():
+                pass
+            lowlat = ""
+        except cpu_latency.Unavailable as exc:
+            lowlat = str(exc)
+            print(f"  the --low-latency variants are skipped: {lowlat}", file=sys.stderr, flush=True)
+        for key, typed, hold in (("lockstep_ceiling", False, False), ("lockstep_ceiling_typed", True, False),
+                                 ("lockstep_ceiling_lowlat", False, True)):
+            if hold and lowlat:
+                res[f"{key}_rtf"] = res[f"{key}_ms_per_step"] = None
+                continue
+            with cpu_latency.held() if hold else contextlib.nullcontext():
+                probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed)
             res[f"{key}_rtf"], res[f"{key}_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
@@ -173,16 +192,28 @@ def main(argv: list[str] | None = None) -> int:
         res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
         res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
                                                                   fleet=True)
-        variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded, all three
+        variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded unless said
                     "lockstep_multiprocess_unrecorded_pinned_rtf": dict(cpus="0"),
                     "lockstep_fleet_leader_pinned_rtf": dict(fleet="leader", cpus="0")}
+        lowlat_variants = {"lockstep_multiprocess_lowlat_rtf": dict(record=True, low_latency=True),
+                           "lockstep_multiprocess_unrecorded_lowlat_rtf": dict(low_latency=True),
+                           "lockstep_grouped_lowlat_rtf": dict(group=True, low_latency=True),
+                           "lockstep_fleet_leader_lowlat_rtf": dict(fleet="leader", low_latency=True)}
+        if lowlat:
+            res.update({k: None for k in lowlat_variants})
+        else:
+            variants.update(lowlat_variants)
         for case in CASES:
-            print(f"  {case}: two processes (--fleet-leader), and on CPU 0 (--cpus 0) ...", file=sys.stderr, flush=True)
+            print(f"  {case}: --fleet-leader, --cpus 0" + ("" if lowlat else ", --low-latency") + " ...",
+                  file=sys.stderr, flush=True)
             short = _short(repo, case, duration, tmp)
             for key, how in variants.items():
-                res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, record=False, tag=f"_{key}", **how)
+                res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, tag=f"_{key}", **{"record": False, **how})
         for key in variants:
             res[key] = min(res[f"{key}_{c}"] for c in CASES)
+        res["recorder_overhead_lowlat_pct"] = None if lowlat else median([
+            100.0 * (1.0 - res[f"lockstep_multiprocess_lowlat_rtf_{c}"] / res[f"lockstep_multiprocess_unrecorded_lowlat_rtf_{c}"])
+            for c in CASES])
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)
@@ -230,6 +261,17 @@ def main(argv: list[str] | None = None) -> int:
           + ", ".join(f"{c} {res[f'lockstep_multiprocess_unrecorded_pinned_rtf_{c}']:.1f}x" for c in CASES)
           + "; two processes (--fleet-leader) "
           + ", ".join(f"{c} {res[f'lockstep_fleet_leader_pinned_rtf_{c}']:.1f}x" for c in CASES))
+    if res["lockstep_ceiling_lowlat_rtf"] is None:
+        print("idle CPUs polling (--low-latency): skipped, the latency device is not ours to hold")
+    else:
+        per_case = lambda key: ", ".join(f"{c} {res[f'{key}_{c}']:.1f}x" for c in CASES)  # noqa: E731
+        print("idle CPUs polling (--low-latency): one process per node, recorded "
+              + per_case("lockstep_multiprocess_lowlat_rtf") + "; not recorded "
+              + per_case("lockstep_multiprocess_unrecorded_lowlat_rtf")
+              + f" (recorder_overhead_lowlat_pct {res['recorder_overhead_lowlat_pct']:.0f} %); followers in one "
+              "process " + per_case("lockstep_grouped_lowlat_rtf") + "; two processes (--fleet-leader) "
+              + per_case("lockstep_fleet_leader_lowlat_rtf")
+              + f"; ceiling {res['lockstep_ceiling_lowlat_rtf']:.1f}x ({res['lockstep_ceiling_lowlat_ms_per_step']:.2f} ms per step)")
     print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^33}"
           f"{'one fleet node':^26}")
     print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"

@@ -49,6 +49,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, Int32MultiArray, UInt64
 
+from usv_sim import cpu_latency
 from usv_sim.core.metrics import MetricsAccumulator, write_metrics
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import load_scenario
@@ -135,6 +136,7 @@ class SimulatorNode(Node):
         self.has_cmd = np.zeros(n, bool)
         self.desired = np.full((n, 2), np.nan)       # desired point of the current step
         self.has_desired = np.zeros(n, bool)
+        self.n_answered = 0                          # vessels with both of the step's answers in
         self.last_cmd = np.zeros((n, 2))             # realtime: last command and its wall time
         self.last_cmd_wall = np.full(n, -math.inf)
         self.last_desired = np.full((n, 2), np.nan)
@@ -278,6 +280,7 @@ class SimulatorNode(Node):
         if self.phase != "running" or k != self.k or self.has_cmd[i]:
             return False
         self.cmd[i], self.has_cmd[i] = tau, True
+        self.n_answered += bool(self.has_desired[i])
         return True
 
     def _take_desired(self, i: int, k: int, xy: tuple[float, float]) -> bool:
@@ -288,12 +291,17 @@ class SimulatorNode(Node):
         if self.phase != "running" or k != self.k or self.has_desired[i]:
             return False
         self.desired[i], self.has_desired[i] = xy, True
+        self.n_answered += bool(self.has_cmd[i])
         return True
 
     def _answered(self) -> np.ndarray:
         return self.has_cmd & self.has_desired
 
     def _maybe_advance(self) -> None:
+        # every answer of a step but its last: a vessel is still awaited, and none is degraded
+        # (so none may be skipped); a plain count, this runs 2 n times a step
+        if self.n_answered < len(self.names) and not self.degraded.any():
+            return
         answered = self._answered()
         skipped = self._skipped()
         if skipped.all():
@@ -332,6 +340,7 @@ class SimulatorNode(Node):
             self.missed_pub.publish(Int32MultiArray(data=[int(self.k)] + [int(i) for i in np.nonzero(missing)[0]]))
         self.has_cmd[:] = False
         self.has_desired[:] = False
+        self.n_answered = 0
         self.k += 1
         self._step_wall = time.monotonic()
         if self.k >= self.steps:
@@ -442,6 +451,8 @@ class SimulatorNode(Node):
                     "mode": "realtime" if self.realtime else "lockstep", "steps": self.k,
                     "sim_time_s": sim_t, "wall_time_s": wall, "real_time_factor": sim_t / max(wall, 1e-9),
                     "recorder_wait_s": self.held_s, "cpu_affinity": sorted(os.sched_getaffinity(0)),
+                    # the idle-latency bound in force (run_scenario.sh --low-latency: 0); None: unknown
+                    "cpu_dma_latency_us": cpu_latency.current_us(),
                     "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
             missed = {k: v for k, v in metrics["missed_steps"].items() if v}
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
