@@ -3,7 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
-#                           [--recorder-nice N] [--cpus LIST] [--low-latency]
+#                           [--recorder-nice idle|N] [--cpus LIST] [--low-latency]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -13,8 +13,9 @@
 # a simulator and a fleet process, two messages per step).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
-# The recorder runs at nice N (default 10, 0..19): it needs throughput, not latency, and
-# the simulator holds its next step while the recorder is 300 steps behind, so it loses nothing.
+# The recorder needs throughput, not latency: by default (idle) it runs under SCHED_IDLE, on CPU
+# time no node wants; --recorder-nice N (0..19) runs it at nice N instead. The simulator holds its
+# next step while the recorder is 300 steps behind, so a starved recorder loses nothing.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # --cpus LIST runs the nodes (not the recorder) on those CPUs only (taskset -c LIST, e.g. 0):
 # a lock-step step hops from process to process, and on one core no hop wakes another core.
@@ -23,9 +24,9 @@
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=idle cpus="" lowlat=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -52,8 +53,11 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
-[[ "$recorder_nice" =~ ^[0-9]+$ ]] && [ "$recorder_nice" -le 19 ] \
-  || { echo "error: --recorder-nice must be an integer in 0..19, got '$recorder_nice'" >&2; exit 2; }
+if [ "$recorder_nice" = idle ]; then
+  if command -v chrt >/dev/null && chrt -i 0 true 2>/dev/null; then recorder_prio=(chrt -i 0)
+  else echo "[run] no chrt -i (util-linux): the recorder runs at nice 19, not SCHED_IDLE" >&2; recorder_prio=(nice -n 19); fi
+elif [[ "$recorder_nice" =~ ^[0-9]+$ ]] && [ "$recorder_nice" -le 19 ]; then recorder_prio=(nice -n "$recorder_nice")
+else echo "error: --recorder-nice must be idle or an integer in 0..19, got '$recorder_nice'" >&2; exit 2; fi
 pin=()
 if [ -n "$cpus" ]; then
   [[ "$cpus" =~ ^[0-9]+(-[0-9]+)?(,[0-9]+(-[0-9]+)?)*$ ]] \
@@ -155,7 +159,7 @@ rec_pid="" wait_rec=false
 if $record; then
   bag="$out/$name${lvtd_suffix}.mcap"
   rm -f "$bag" "${bag%.mcap}"_[0-9]*.mcap
-  start recorder "$out/logs/recorder.log" nice -n "$recorder_nice" "$bin_recorder" --executor "$executor" --ros-args \
+  start recorder "$out/logs/recorder.log" "${recorder_prio[@]}" "$bin_recorder" --executor "$executor" --ros-args \
     -p scenario:="$scenario" -p path:="$bag" -p max_bag_duration_s:="$split" "${lvtd_args[@]}"
   rec_pid=${pids[-1]}; wait_rec=true
 fi

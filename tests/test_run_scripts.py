@@ -7,6 +7,7 @@ import subprocess
 import pytest
 
 from test_ros_graph import assert_same_metrics
+from usv_formation.bag.reader import read_bag
 from usv_formation.core.runner import run_headless
 from usv_sim.core.scenario import load_scenario
 
@@ -48,8 +49,8 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     ([], "no scenario file"),
     (["scenarios/straight_triangle.yaml", "--split-bag", "ten"], "--split-bag must be a positive number, got 'ten'"),
     (["scenarios/straight_triangle.yaml", "--split-bag"], "[--split-bag S]"),   # the usage text
-    (["scenarios/straight_triangle.yaml", "--recorder-nice", "20"], "--recorder-nice must be an integer in 0..19, got '20'"),
-    (["scenarios/straight_triangle.yaml", "--recorder-nice", "-1"], "--recorder-nice must be an integer in 0..19, got '-1'"),
+    (["scenarios/straight_triangle.yaml", "--recorder-nice", "20"], "--recorder-nice must be idle or an integer in 0..19, got '20'"),
+    (["scenarios/straight_triangle.yaml", "--recorder-nice", "-1"], "--recorder-nice must be idle or an integer in 0..19, got '-1'"),
 ])
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)
@@ -152,6 +153,16 @@ def test_cpus_pins_every_node(repo, tmp_path, line_path):
 def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
     r = _run(repo, "scenarios/straight_triangle.yaml", "--cpus", cpus)
     assert r.returncode == 2 and expect in r.stderr
+
+
+@pytest.mark.parametrize("flag, expect", [((), "(SCHED_IDLE, nice 0)"), (("--recorder-nice", "7"), "(SCHED_OTHER, nice 7)")])
+def test_recorder_runs_on_idle_time_unless_given_a_nice(repo, tmp_path, line_path, flag, expect):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 1.0\n")
+    r = _run(repo, p, *flag, "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert expect in (tmp_path / "out" / "logs" / "recorder.log").read_text()
+    assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
 
 
 def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_path):

@@ -31,6 +31,7 @@ SIGINT/SIGTERM: keeps taking messages for up to 0.5 s, then finalizes (within 2 
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import struct
 import sys
@@ -136,7 +137,9 @@ class RecorderNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._tick, clock=wall)
         self.create_timer(1.0, self._discover, clock=wall)
-        self.get_logger().info(f"recording {len(self.topics)} topics of '{self.scenario.name}' to {out}")
+        policy = {os.SCHED_IDLE: "SCHED_IDLE", os.SCHED_BATCH: "SCHED_BATCH"}.get(os.sched_getscheduler(0), "SCHED_OTHER")
+        self.get_logger().info(f"recording {len(self.topics)} topics of '{self.scenario.name}' to {out} "
+                               f"({policy}, nice {os.nice(0)})")
 
     def _subscribe(self, topic: str, type_name: str, qos) -> None:
         pkg, _, name = normalize(type_name).split("/")
