@@ -26,7 +26,8 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                --low-latency; needs root, else skipped): lockstep_multiprocess
                                (recorded), lockstep_multiprocess_unrecorded, lockstep_grouped (the
                                followers in one process, not recorded), lockstep_fleet_leader and
-                               lockstep_ceiling; recorder_overhead_lowlat_pct from the first two
+                               lockstep_ceiling; recorder_overhead_lowlat_pct as
+                               recorder_overhead_pct, with --low-latency
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -211,9 +212,17 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, tag=f"_{key}", **{"record": False, **how})
         for key in variants:
             res[key] = min(res[f"{key}_{c}"] for c in CASES)
-        res["recorder_overhead_lowlat_pct"] = None if lowlat else median([
-            100.0 * (1.0 - res[f"lockstep_multiprocess_lowlat_rtf_{c}"] / res[f"lockstep_multiprocess_unrecorded_lowlat_rtf_{c}"])
-            for c in CASES])
+        res["recorder_overhead_lowlat_pct"] = None
+        if not lowlat:
+            print(f"  recorder overhead with --low-latency ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
+            short = _short(repo, "straight_triangle", duration, tmp)
+            recs, norecs = [], []
+            for i in range(PAIRS):
+                recs.append(multiprocess_rtf(repo, short, tmp, record=True, low_latency=True, tag=f"_lrec{i}"))
+                norecs.append(multiprocess_rtf(repo, short, tmp, record=False, low_latency=True, tag=f"_lnorec{i}"))
+            res["lockstep_multiprocess_lowlat_recorded_runs"] = recs
+            res["lockstep_multiprocess_lowlat_unrecorded_runs"] = norecs
+            res["recorder_overhead_lowlat_pct"] = 100.0 * (median(norecs) - median(recs)) / median(norecs)
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)
@@ -268,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         print("idle CPUs polling (--low-latency): one process per node, recorded "
               + per_case("lockstep_multiprocess_lowlat_rtf") + "; not recorded "
               + per_case("lockstep_multiprocess_unrecorded_lowlat_rtf")
-              + f" (recorder_overhead_lowlat_pct {res['recorder_overhead_lowlat_pct']:.0f} %); followers in one "
+              + f" (recorder_overhead_lowlat_pct {res['recorder_overhead_lowlat_pct']:.0f} %, medians of {PAIRS} pairs); followers in one "
               "process " + per_case("lockstep_grouped_lowlat_rtf") + "; two processes (--fleet-leader) "
               + per_case("lockstep_fleet_leader_lowlat_rtf")
               + f"; ceiling {res['lockstep_ceiling_lowlat_rtf']:.1f}x ({res['lockstep_ceiling_lowlat_ms_per_step']:.2f} ms per step)")
