@@ -2,7 +2,8 @@
 
 Prints real-time factors (simulated seconds per wall second) as a table:
   headless_rtf                 the pure core, both paper cases (3 USVs, 100 Hz), with its C
-                               kernels (headless_python_rtf_*: the Python reference, USV_NATIVE=0)
+                               kernels (headless_python_rtf_*: the Python reference, USV_NATIVE=0);
+                               the median of HEADLESS_RUNS runs each
   lockstep_inprocess_rtf       the ROS graph, all nodes in one process (EventsExecutor)
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
@@ -66,16 +67,24 @@ def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
     return p
 
 
+HEADLESS_RUNS = 5     # timed headless runs per case: their median is the result
+
+
 def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
-    """Real-time factor of one headless run; kernels 'off' runs the Python reference."""
+    """Real-time factor of a headless run, the median of HEADLESS_RUNS; kernels 'off' runs
+    the Python reference."""
     s = load_scenario(scenario_path)
     with native.forced(kernels):
         # untimed first: a paper case takes about a quarter of a second, and a cold first
-        # run (libraries, caches) read 167x in one bench run (docs/performance.md)
+        # run (libraries, caches) read 167x in one bench run; one timed run read 143x in
+        # another, against 255x for the same case in the run before (docs/performance.md)
         run_headless(s, steps=min(s.steps, 500))
-        t0 = time.perf_counter()
-        run_headless(s)
-        return s.duration / (time.perf_counter() - t0)
+        rtfs = []
+        for _ in range(HEADLESS_RUNS):
+            t0 = time.perf_counter()
+            run_headless(s)
+            rtfs.append(s.duration / (time.perf_counter() - t0))
+        return median(rtfs)
 
 
 def median(xs: list[float]) -> float:
