@@ -76,12 +76,24 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
             os.kill(simulator[0], signal.SIGSTOP)
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
             restart_log = out / "logs" / "follower_2.restarted.log"
-            with restart_log.open("w") as log:
-                restarted = subprocess.Popen([str(FOLLOWER), "--executor", "events", "--ros-args", "-r", "__ns:=/follower_2",
-                                              "-p", f"scenario:={scen}", "-p", "use_sim_time:=true"], env=env,
-                                             stdout=log, stderr=subprocess.STDOUT)
             try:
-                _wait_log(restart_log, "follower 'follower_2'")
+                # A replacement started right after the SIGKILL has, once in many runs, failed to
+                # create its node in rcl and then hung in Fast DDS's shutdown (docs/reliability.md):
+                # that is start-up, not what is under test, so a second one is started then.
+                for attempt in range(2):
+                    with restart_log.open("a") as log:
+                        restarted = subprocess.Popen([str(FOLLOWER), "--executor", "events", "--ros-args",
+                                                      "-r", "__ns:=/follower_2", "-p", f"scenario:={scen}",
+                                                      "-p", "use_sim_time:=true"], env=env,
+                                                     stdout=log, stderr=subprocess.STDOUT)
+                    try:
+                        _wait_log(restart_log, "follower 'follower_2'", timeout=30.0)
+                        break
+                    except TimeoutError:
+                        restarted.kill()
+                        restarted.wait(timeout=10)
+                        if attempt == 1:
+                            raise
             finally:
                 os.kill(simulator[0], signal.SIGCONT)
             stdout, stderr = run.communicate(timeout=240)

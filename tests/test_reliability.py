@@ -139,3 +139,18 @@ def test_fast_dds_loads_our_profile_without_errors(repo):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
     assert "XMLPARSER" not in r.stderr and "Error" not in r.stderr, r.stderr[-2000:]
+
+
+def test_run_node_prints_an_unexpected_error_before_shutting_down():
+    """A node that fails to come up for a reason of its own (not bad input) prints its traceback
+    and exits 1; it is printed before rclpy's shutdown, which has been seen to hang after it."""
+    import os
+    import sys
+    code = ("import sys\nfrom usv_sim.nodes.common import run_node\n"
+            "def boom():\n    raise RuntimeError('boom in make_node')\n"
+            "sys.exit(run_node(boom, ['prog']))\n")
+    with private_domain() as domain:
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                           env=dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    assert r.returncode == 1, r.stderr[-2000:]
+    assert "Traceback" in r.stderr and "RuntimeError: boom in make_node" in r.stderr

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import sys
+import traceback
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -146,9 +147,14 @@ def run_node(make_node, argv=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     except Exception:
-        if rclpy.ok():
-            raise
-        code = 130      # SIGINT/SIGTERM shut the context down while a callback was publishing
+        if not rclpy.ok():
+            code = 130  # SIGINT/SIGTERM shut the context down while a callback was publishing
+        else:
+            # say what failed before shutting down: after a failed node creation, Fast DDS
+            # has been seen to hang in shutdown (docs/reliability.md)
+            traceback.print_exc()
+            sys.stderr.flush()
+            code = 1
     finally:
         for node in nodes:
             node.destroy_node()
