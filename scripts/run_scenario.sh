@@ -13,9 +13,9 @@
 # a simulator and a fleet process, two messages per step).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
-# The recorder needs throughput, not latency: by default (idle) it runs under SCHED_IDLE, on CPU
-# time no node wants; --recorder-nice N (0..19) runs it at nice N instead. The simulator holds its
-# next step while the recorder is 300 steps behind, so a starved recorder loses nothing.
+# The recorder needs throughput, not latency: it runs at nice N (default 10, 0..19); idle runs it
+# under SCHED_IDLE, on CPU time no node wants (faster, but see docs/reliability.md). The simulator
+# holds its next step while the recorder is 300 steps behind, so a starved recorder loses nothing.
 # --in-process runs every node in one process on one executor instead (not recorded).
 # --cpus LIST runs the nodes (not the recorder) on those CPUs only (taskset -c LIST, e.g. 0):
 # a lock-step step hops from process to process, and on one core no hop wakes another core.
@@ -26,7 +26,7 @@ set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=idle cpus="" lowlat=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;

@@ -136,8 +136,8 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
 def test_stopped_recorder_holds_the_simulator(tmp_path, scenario):
     """A stopped recorder (SIGSTOP: as starved as a process gets) makes the simulator wait
     for it: 3 s stopped at a few times real time is more steps than the publishers'
-    1000-sample history. (The few messages in flight at the freeze itself can still be
-    lost in Fast DDS: docs/reliability.md.)"""
+    1000-sample history. Nothing is lost, not even the messages in flight at the freeze
+    (they were, with Fast DDS's 3 s heartbeat: docs/reliability.md)."""
     scen = scenario(40.0)
     out = tmp_path / "out"
     sim_log = out / "logs" / "simulator.log"
@@ -163,9 +163,13 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario):
     bag = read_bag(out / "straight_triangle.mcap")
     assert bag.complete, bag.problems
     _, per_step = expected_topics(load_scenario(scen))
-    # the hold keeps the recorder within 300 steps: without it, a whole stretch of
-    # steps past the history would be missing on every topic
-    assert min(bag.count(t) for t in per_step) >= 4000 - 100
+    # the hold keeps the recorder within 300 steps (without it, a whole stretch of steps
+    # past the history would be missing on every topic), and the 0.1 s heartbeat repairs
+    # what the freeze dropped: every step once on every per-step topic
+    dt_ns = 10_000_000
+    for topic in per_step:
+        steps = [(t + dt_ns // 2) // dt_ns for t, _ in bag.messages[topic]]
+        assert steps == list(range(4000)), (topic, len(steps), sorted(set(range(4000)) - set(steps))[:10])
 
 
 def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):

@@ -155,8 +155,9 @@ def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
     assert r.returncode == 2 and expect in r.stderr
 
 
-@pytest.mark.parametrize("flag, expect", [((), "(SCHED_IDLE, nice 0)"), (("--recorder-nice", "7"), "(SCHED_OTHER, nice 7)")])
-def test_recorder_runs_on_idle_time_unless_given_a_nice(repo, tmp_path, line_path, flag, expect):
+@pytest.mark.parametrize("flag, expect", [((), "(SCHED_OTHER, nice 10)"), (("--recorder-nice", "7"), "(SCHED_OTHER, nice 7)"),
+                                          (("--recorder-nice", "idle"), "(SCHED_IDLE, nice 0)")])
+def test_recorder_runs_at_the_priority_asked(repo, tmp_path, line_path, flag, expect):
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 1.0\n")
     r = _run(repo, p, *flag, "--out", tmp_path / "out")
