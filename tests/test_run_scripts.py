@@ -12,9 +12,10 @@ from usv_formation.core.runner import run_headless
 from usv_sim.core.scenario import load_scenario
 
 
-def _run(repo, *args, timeout=300):
+def _run(repo, *args, timeout=300, env=None):
+    """run_scenario.sh ARGS; `env`: variables to add to this process's environment."""
     return subprocess.run([str(repo / "scripts" / "run_scenario.sh"), *map(str, args)], cwd=repo,
-                          capture_output=True, text=True, timeout=timeout)
+                          capture_output=True, text=True, timeout=timeout, env=dict(os.environ, **(env or {})))
 
 
 def _no_orphans():
@@ -173,9 +174,7 @@ def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_p
     p.write_text(f"base: {line_path}\nduration: 2.0\n")
     dev = tmp_path / "cpu_dma_latency"
     dev.write_bytes(struct.pack("<i", 2_000_000_000))
-    env = dict(os.environ, USV_CPU_LATENCY_DEVICE=str(dev))
-    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-record", "--low-latency",
-                        "--out", str(tmp_path / "out")], cwd=repo, capture_output=True, text=True, timeout=300, env=env)
+    r = _run(repo, p, "--no-record", "--low-latency", "--out", tmp_path / "out", env={"USV_CPU_LATENCY_DEVICE": str(dev)})
     assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((tmp_path / "out" / "run_info.json").read_text())
     assert info["cpu_dma_latency_us"] == 0 and all(v == 0 for v in info["missed_steps"].values())
@@ -191,9 +190,7 @@ def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_p
     (["--low-latency", "--in-process"], {}, "--low-latency is for runs across processes, not --in-process"),
 ])
 def test_low_latency_refuses_what_it_cannot_do(repo, tmp_path, args, env, expect):
-    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), "scenarios/straight_triangle.yaml", *args,
-                        "--out", str(tmp_path / "out")], cwd=repo, capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, **env))
+    r = _run(repo, "scenarios/straight_triangle.yaml", *args, "--out", tmp_path / "out", timeout=120, env=env)
     assert r.returncode == 2 and expect in r.stderr, r.stderr[-2000:]
     assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
 

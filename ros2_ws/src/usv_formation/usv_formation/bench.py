@@ -131,6 +131,18 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
+def overhead_pairs(repo: Path, scenario_path: Path, tmp: Path, low_latency: bool = False, tag: str = "") -> dict:
+    """PAIRS alternating recorded and unrecorded runs: their RTFs, medians and the overhead [%]."""
+    recs, norecs = [], []
+    for i in range(PAIRS):
+        recs.append(multiprocess_rtf(repo, scenario_path, tmp, record=True, low_latency=low_latency, tag=f"_{tag}rec{i}"))
+        norecs.append(multiprocess_rtf(repo, scenario_path, tmp, record=False, low_latency=low_latency,
+                                       tag=f"_{tag}norec{i}"))
+    rec, norec = median(recs), median(norecs)
+    return {"recorded_runs": recs, "unrecorded_runs": norecs, "recorded": rec, "unrecorded": norec,
+            "overhead_pct": 100.0 * (norec - rec) / norec}
+
+
 def followers_scenario(repo: Path, n: int, duration: float, tmp: Path) -> Path:
     import yaml
     from .generate import generate
@@ -174,12 +186,8 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        try:
-            with cpu_latency.held():
-                pass
-            lowlat = ""
-        except cpu_latency.Unavailable as exc:
-            lowlat = str(exc)
+        lowlat = cpu_latency.unavailable()       # "" if --low-latency can run here
+        if lowlat:
             print(f"  the --low-latency variants are skipped: {lowlat}", file=sys.stderr, flush=True)
         for key, typed, hold in (("lockstep_ceiling", False, False), ("lockstep_ceiling_typed", True, False),
                                  ("lockstep_ceiling_lowlat", False, True)):
@@ -192,14 +200,12 @@ def main(argv: list[str] | None = None) -> int:
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
         short = _short(repo, "straight_triangle", duration, tmp)
-        recs, norecs = [], []
-        for i in range(PAIRS):
-            recs.append(multiprocess_rtf(repo, short, tmp, record=True, tag=f"_rec{i}"))
-            norecs.append(multiprocess_rtf(repo, short, tmp, record=False, tag=f"_norec{i}"))
-        rec, norec = median(recs), median(norecs)
-        res["lockstep_multiprocess_recorded_rtf"], res["lockstep_multiprocess_unrecorded_rtf"] = rec, norec
-        res["lockstep_multiprocess_recorded_runs"], res["lockstep_multiprocess_unrecorded_runs"] = recs, norecs
-        res["recorder_overhead_pct"] = 100.0 * (norec - rec) / norec
+        pairs = overhead_pairs(repo, short, tmp)
+        res["lockstep_multiprocess_recorded_rtf"] = pairs["recorded"]
+        res["lockstep_multiprocess_unrecorded_rtf"] = pairs["unrecorded"]
+        res["lockstep_multiprocess_recorded_runs"] = pairs["recorded_runs"]
+        res["lockstep_multiprocess_unrecorded_runs"] = pairs["unrecorded_runs"]
+        res["recorder_overhead_pct"] = pairs["overhead_pct"]
         res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
                                                                   fleet=True)
         variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded unless said
@@ -224,14 +230,10 @@ def main(argv: list[str] | None = None) -> int:
         res["recorder_overhead_lowlat_pct"] = None
         if not lowlat:
             print(f"  recorder overhead with --low-latency ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
-            short = _short(repo, "straight_triangle", duration, tmp)
-            recs, norecs = [], []
-            for i in range(PAIRS):
-                recs.append(multiprocess_rtf(repo, short, tmp, record=True, low_latency=True, tag=f"_lrec{i}"))
-                norecs.append(multiprocess_rtf(repo, short, tmp, record=False, low_latency=True, tag=f"_lnorec{i}"))
-            res["lockstep_multiprocess_lowlat_recorded_runs"] = recs
-            res["lockstep_multiprocess_lowlat_unrecorded_runs"] = norecs
-            res["recorder_overhead_lowlat_pct"] = 100.0 * (median(norecs) - median(recs)) / median(norecs)
+            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, low_latency=True, tag="l")
+            res["lockstep_multiprocess_lowlat_recorded_runs"] = pairs["recorded_runs"]
+            res["lockstep_multiprocess_lowlat_unrecorded_runs"] = pairs["unrecorded_runs"]
+            res["recorder_overhead_lowlat_pct"] = pairs["overhead_pct"]
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)

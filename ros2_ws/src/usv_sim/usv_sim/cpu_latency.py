@@ -48,10 +48,13 @@ class Unavailable(Exception):
 def _hold() -> int:
     """Open the device and ask for 0 us; the file descriptor keeps the request."""
     path = device()
+    fd = -1
     try:
         fd = os.open(path, os.O_WRONLY)
         os.write(fd, struct.pack("<i", 0))
     except OSError as exc:
+        if fd >= 0:
+            os.close(fd)
         raise Unavailable(f"cannot hold {path}: {exc.strerror}"
                           + (" (it needs root)" if isinstance(exc, PermissionError) else "")) from None
     return fd
@@ -67,18 +70,25 @@ def held():
         os.close(fd)
 
 
-def main() -> int:
+def unavailable() -> str:
+    """Why the bound cannot be held here ("" if it can): tried once, released at once."""
     try:
-        fd = _hold()
+        with held():
+            return ""
+    except Unavailable as exc:
+        return str(exc)
+
+
+def main() -> int:
+    stop = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, stop)     # taken by sigwait, not lost before it
+    try:
+        with held():
+            print(f"holding {device()} 0 us", flush=True)
+            signal.sigwait(stop)
     except Unavailable as exc:
         print(f"error: --low-latency: {exc}", file=sys.stderr)
         return 2
-    path = device()
-    stop = {signal.SIGINT, signal.SIGTERM}
-    signal.pthread_sigmask(signal.SIG_BLOCK, stop)     # taken by sigwait, not lost before it
-    print(f"holding {path} 0 us", flush=True)
-    signal.sigwait(stop)
-    os.close(fd)
     return 0
 
 

@@ -25,7 +25,8 @@ from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
 from usv_sim.nodes import messages as msg
 from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, subscribe_decoded
 
-TERM_NAMES = ("d_hat_u", "d_hat_v", "d_hat_r", "xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
+TERM_NAMES = ("d_hat_u", "d_hat_v", "d_hat_r",            # the observer's estimate, eq. (9)
+              "xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
               "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
 
 
@@ -95,10 +96,9 @@ class ControllerNode(Node):
         stamp = self.clock.ns(k)
         out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
                              (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
-        t = self.controller.terms
-        if self.terms_pub.get_subscription_count():
-            values = (t[n] for n in TERM_NAMES)
-            out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, values)))
+        if self.terms_pub.get_subscription_count():       # the terms' dict only when someone reads it
+            t = self.controller.terms
+            out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
         for pub, m in out:
             pub.publish(m)
         self._cache, self.last_k = out, k

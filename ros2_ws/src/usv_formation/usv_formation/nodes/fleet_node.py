@@ -41,7 +41,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import as_measured, heading_roundtrip
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, pop_option, run_node
+from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, pop_flag, pop_option, run_node
 
 from ..core.formation import FollowerControl, LeaderControl
 from ..core.geometry import LeaderState
@@ -143,9 +143,12 @@ class FleetNode(Node):
     def _try_step(self, k: int) -> None:
         pair = None if k == self.last_k else self.pairs.pop(k)
         if pair is not None:
-            tau, desired = self._compute(*pair)
-            self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
-            self.cmd_pub.publish(self._cache)
+            self._answer(k, *self._compute(*pair))
+
+    def _answer(self, k: int, tau: np.ndarray, desired: np.ndarray) -> None:
+        """Lock-step: publish step k's /fleet/cmd (rows in self.indices' order) and cache it for a retry."""
+        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
+        self.cmd_pub.publish(self._cache)
 
     def _step_with_leader(self, k: int, rows: np.ndarray) -> None:
         """The leader (its path, eq. 45/46), then the followers on its state (eq. 6, in
@@ -156,9 +159,7 @@ class FleetNode(Node):
         if self.state_pub.get_subscription_count():
             self.state_pub.publish(msg.formation_state(stamp, self.scenario.leader.name, ls))
         tau, desired = self._compute(rows, ls._replace(psi=heading_roundtrip(ls.psi)))
-        tau, desired = np.vstack([tau0, tau]), np.vstack([(ref0.x, ref0.y), desired])
-        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
-        self.cmd_pub.publish(self._cache)
+        self._answer(k, np.vstack([tau0, tau]), np.vstack([(ref0.x, ref0.y), desired]))
         if self.pose_pub.get_subscription_count():
             self.pose_pub.publish(msg.pose(stamp, own[0], own[1], own[2]))
 
@@ -174,10 +175,7 @@ class FleetNode(Node):
 
 def main(argv=None) -> int:
     """`fleet [--executor events|single] [--vessels a,b] [--with-leader] --ros-args -p scenario:=FILE ...`"""
-    argv = list(sys.argv if argv is None else argv)
-    with_leader = "--with-leader" in argv
-    if with_leader:
-        argv.remove("--with-leader")
+    with_leader, argv = pop_flag(sys.argv if argv is None else argv, "--with-leader")
     wanted, argv = pop_option(argv, "--vessels", "")
 
     def make():

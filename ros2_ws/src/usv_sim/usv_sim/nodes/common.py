@@ -114,6 +114,15 @@ def pop_option(argv: list[str], flag: str, default: str) -> tuple[str, list[str]
     return value, argv
 
 
+def pop_flag(argv: list[str], flag: str) -> tuple[bool, list[str]]:
+    """Remove a value-less FLAG (an option of ours, not a ROS argument); True if it was there."""
+    argv = list(argv)
+    if flag not in argv:
+        return False, argv
+    argv.remove(flag)
+    return True, argv
+
+
 def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, list[str]]:
     """Remove `--executor KIND` from argv."""
     return pop_option(argv, "--executor", default)

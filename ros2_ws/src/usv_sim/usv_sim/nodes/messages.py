@@ -202,4 +202,5 @@ def truth_of(data: bytes, vessels) -> tuple[int, np.ndarray, np.ndarray, np.ndar
         raise ValueError(f"{TRUTH_TOPIC}: expected {len(want)} values named {want[0]} ... {want[-1]}, "
                          f"got {len(values)} values for {len(names)} names")
     rows = np.asarray(values, float).reshape(len(vessels), len(TRUTH_FIELDS))
-    return stamp, rows[:, :6], rows[:, 6:9], rows[:, 9:11]
+    s = len(STATE_COLUMNS)
+    return stamp, rows[:, :s], rows[:, s:s + 3], rows[:, s + 3:]
