@@ -20,7 +20,8 @@ from usv_formation.bag.reader import BagError, bag_pieces, read_bag
 from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
-from usv_formation.nodes.recorder_node import RecorderNode, expected_topics
+from usv_formation.nodes.follower_node import FollowerNode
+from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, expected_topics
 from usv_sim.core.scenario import load_scenario
 from usv_sim.nodes.messages import TRUTH_FIELDS
 from rclpy.parameter import Parameter
@@ -55,10 +56,10 @@ def test_schema_text_holds_every_nested_type_once(type_name):
                               "geometry_msgs/msg/Vector3"}
 
 
-def _record(tmp, line_path, **recorder_params):
-    """A 1.5 s run of case 2, all nodes and the recorder in one process."""
+def _record(tmp, line_path, duration=1.5, followers=None, sim_params=None, **recorder_params):
+    """A run of case 2 (1.5 s), all nodes and the recorder in one process."""
     scen = tmp / "short.yaml"
-    scen.write_text(f"base: {line_path}\nduration: 1.5\nnoise: {{position: 0.01, sway: 0.002}}\n")
+    scen.write_text(f"base: {line_path}\nduration: {duration}\nnoise: {{position: 0.01, sway: 0.002}}\n")
     bag = tmp / "run.mcap"
     recorders = []
 
@@ -69,12 +70,69 @@ def _record(tmp, line_path, **recorder_params):
         return [r]
 
     with private_domain() as domain:
-        code = run_graph(scen, domain, tmp / "metrics.json", sim_params={"wait_for_recorder": True},
-                         extra_nodes=recorder)
+        code = run_graph(scen, domain, tmp / "metrics.json", followers=followers,
+                         sim_params={"wait_for_recorder": True, **(sim_params or {})}, extra_nodes=recorder)
     assert code == 0
     # the recorder finalizes itself once it holds every step; in-process it shares the executor
     assert recorders[0].done_future.done() or recorders[0].finish() is None
     return scen, bag, json.loads((tmp / "metrics.json").read_text())
+
+
+def _ticks(progress, t0, t1, dt=0.05):
+    """Tick a StepProgress every dt from t0 to t1; the last (progress, left, back)."""
+    out = None
+    for i in range(int(round((t1 - t0) / dt)) + 1):
+        out = progress.tick(t0 + i * dt)
+    return out
+
+
+def test_recorder_progress_is_its_slowest_topic_and_skips_a_stuck_one():
+    """The simulator's hold waits for the per-step topic the recorder is furthest behind on;
+    one that brings nothing for stuck_after_s (its controller is gone) stops holding it,
+    and time the recorder itself was stopped does not count."""
+    ms = 1_000_000
+    p = StepProgress(["a", "b"], stuck_after_s=2.0, behind_ns=15 * ms, now=0.0)
+    p.took("a", 100 * ms, 0.1)
+    p.took("b", 50 * ms, 0.1)
+    assert p.tick(0.1) == (50 * ms, [], [])        # the slowest, not the newest
+    p.took("a", 900 * ms, 1.0)
+    assert _ticks(p, 0.15, 2.0) == (50 * ms, [], [])
+    # the recorder stopped for 3 s: b's silence while it was stopped is not held against it
+    assert p.tick(5.0) == (50 * ms, [], [])
+    p.took("a", 1000 * ms, 5.0)
+    assert p.tick(5.05) == (50 * ms, [], [])       # 1.95 s of running time without b
+    # 2 s of the recorder's running time without b: b no longer holds the simulator
+    assert p.tick(5.2) == (1000 * ms, ["b"], [])
+    assert _ticks(p, 5.25, 6.55) == (1000 * ms, [], []) and p.stuck == {"b"}
+    p.took("b", 1000 * ms, 6.6)
+    assert p.tick(6.6) == (1000 * ms, [], ["b"])
+    # a topic one step behind the front (the truth of step k while step k+1 is out) is not
+    # behind: it is not left out however long the step takes
+    p.took("a", 1010 * ms, 6.7)
+    assert _ticks(p, 6.7, 10.0) == (1000 * ms, [], [])
+
+
+@pytest.mark.timeout(120)
+def test_a_controller_gone_silent_does_not_hold_a_recorded_run(tmp_path, line_path, monkeypatch):
+    """follower_2 stops answering at step 50: the simulator marks it degraded and goes on,
+    and the recorder stops holding the simulator for its topics (else it would wait for
+    them for ever)."""
+    answer = FollowerNode.answer
+
+    def silent_from_50(node, k, *args, **kwargs):
+        if node.vessel.name != "follower_2" or k < 50:
+            answer(node, k, *args, **kwargs)
+    monkeypatch.setattr(FollowerNode, "answer", silent_from_50)
+    scen, bag_path, m = _record(tmp_path, line_path, duration=3.0,
+                                sim_params={"step_timeout_s": 0.2, "recorder_max_lag_steps": 20},
+                                stuck_after_s=0.3, drain_timeout_s=0.5)
+    assert m["degraded"] == ["follower_2"] and m["missed_steps"]["follower_1"] == 0
+    assert json.loads((tmp_path / "run_info.json").read_text())["recorder_wait_s"] > 0.0   # it did hold
+    bag = read_bag(bag_path)
+    assert bag.complete
+    assert bag.count("/follower_2/cmd_wrench") == 50
+    for topic in ("/follower_1/cmd_wrench", "/follower_2/odom", "/simulator/truth"):
+        assert bag.count(topic) == 300, topic
 
 
 @pytest.fixture(scope="module")

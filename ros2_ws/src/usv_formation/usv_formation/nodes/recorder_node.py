@@ -16,11 +16,14 @@ Lock-step protocol with the simulator, so that nothing is lost:
     simulator waits for it.  The wait is for the other side: a subscription sees
     its publisher matched before that publisher has matched it, and a publisher
     sends only to the subscriptions it has matched;
-  * every 0.05 s it publishes `/recorder/progress` (UInt64): the newest stamp it has
-    written [ns of sim time].  The simulator holds its next step while the recorder
-    is more than `recorder_max_lag_steps` behind, so a recorder starved of CPU (a
-    loaded machine, `nice`) falls behind at most that far, well inside the
-    publishers' 1000-sample history: it is never overrun;
+  * every 0.05 s it publishes `/recorder/progress` (UInt64, ns of sim time): how far
+    it has written every per-step topic, the oldest of their newest stamps
+    (StepProgress).  The simulator holds its next step while the recorder is more
+    than `recorder_max_lag_steps` behind, so a recorder starved of CPU (a loaded
+    machine, `nice`) falls behind at most that far on any topic, well inside the
+    publishers' 1000-sample history: it is never overrun.  A topic that is behind
+    and has brought nothing for `stuck_after_s` of the recorder's running time (a
+    killed follower's commands) no longer holds the run, and is logged;
   * a repeat of the previous message on a topic (the simulator's retry) is dropped,
     so per-step topics hold exactly one message per step;
   * when `/simulator/done` (latched, the step count) arrives it waits until every
@@ -93,6 +96,48 @@ def cdr_stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+class StepProgress:
+    """How far the recorder has written the per-step topics, for the simulator's hold.
+
+    The progress is the oldest of the per-step topics' newest stamps: the newest over
+    all of them would let one topic that falls behind (its messages late, or repaired
+    by a heartbeat) be overrun while the others keep the progress fresh.  A topic that
+    is behind and has brought nothing for `stuck_after_s` (its vessel's controller is
+    gone) is left out until it brings something, so that it cannot hold the run for
+    ever.  Time the recorder itself did not run (SIGSTOP, a starved CPU: a `tick` more
+    than STALL_S late) does not count towards `stuck_after_s`.
+    """
+
+    STALL_S = 0.5
+
+    def __init__(self, topics, stuck_after_s: float, behind_ns: int, now: float):
+        """behind_ns: how far behind the front a topic is behind (more than a step: the
+        simulator's truth of step k trails the odometry of step k+1 by design)."""
+        self.stuck_after, self.behind_ns = stuck_after_s, behind_ns
+        self.newest = dict.fromkeys(topics, 0)          # topic -> newest stamp written [ns]
+        self.heard = dict.fromkeys(topics, now)         # topic -> wall time of its newest message
+        self.stuck: set[str] = set()
+        self._last_tick = now
+
+    def took(self, topic: str, stamp_ns: int, now: float) -> None:
+        if stamp_ns > self.newest[topic]:
+            self.newest[topic] = stamp_ns
+        self.heard[topic] = now
+
+    def tick(self, now: float) -> tuple[int, list[str], list[str]]:
+        """(progress [ns], topics newly left out, topics back in)."""
+        gap, self._last_tick = now - self._last_tick, now
+        if gap > self.STALL_S:
+            for t in self.heard:
+                self.heard[t] += gap
+        front = max(self.newest.values())
+        stuck = {t for t, s in self.newest.items()
+                 if s < front - self.behind_ns and now - self.heard[t] > self.stuck_after}
+        left, back = sorted(stuck - self.stuck), sorted(self.stuck - stuck)
+        self.stuck = stuck
+        return min(s for t, s in self.newest.items() if t not in stuck), left, back
+
+
 class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
@@ -105,6 +150,8 @@ class RecorderNode(Node):
                           "simulation time each (0: one file)", 0.0, 1e9)
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
+        self.stuck_after = p.declare("stuck_after_s", 2.0, "a per-step topic that is behind and brings nothing "
+                                     "for this long (wall s) no longer holds the simulator", 0.1, 3600.0)
         if not path or not out:
             raise NodeSetupError("recorder: parameters 'scenario' and 'path' are required")
         self.scenario = load_scenario(path)
@@ -132,6 +179,8 @@ class RecorderNode(Node):
         self.done_wall = 0.0
         self.stop_wall: float | None = None
         self.last_msg_wall = time.monotonic()
+        self.progress = StepProgress(sorted(self.per_step), self.stuck_after,
+                                     int(1.5 * self.scenario.control_period * 1e9), time.monotonic())
         self.done_future = Future()
         self.exit_code = 0
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -172,21 +221,30 @@ class RecorderNode(Node):
         if data == self._last.get(topic):
             return                      # the simulator's retry: the same message again
         self._last[topic] = data
+        now = time.monotonic()
         if self._stamped[topic] and len(data) >= 12:
             t = cdr_stamp_ns(data)
             self.sim_now = max(self.sim_now, t)
+            if topic in self.per_step:
+                self.progress.took(topic, t, now)
         else:
             t = self.sim_now
         self.writer.write(topic, data, t)
-        self.last_msg_wall = time.monotonic()
+        self.last_msg_wall = now
 
     def _on_done(self, m: UInt64) -> None:
         self.done_steps, self.done_wall = int(m.data), time.monotonic()
 
     def _tick(self) -> None:
         now = time.monotonic()
+        progress, left, back = self.progress.tick(now)
         if self.ready:
-            self.progress_pub.publish(UInt64(data=int(self.sim_now)))
+            self.progress_pub.publish(UInt64(data=int(progress)))
+            if left:
+                self.get_logger().warning(f"nothing on {', '.join(left)} for {self.stuck_after:g} s, behind the "
+                                          "others: the simulator is no longer held for it")
+            if back:
+                self.get_logger().info(f"{', '.join(back)}: messages again")
         if not self.ready:
             if not all(s.get_publisher_count() >= 1 for t, s in self.subs.items() if t in self.topics and s):
                 self.matched_since = None
