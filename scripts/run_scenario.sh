@@ -3,7 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
-#                           [--recorder-nice idle|N] [--cpus LIST] [--low-latency]
+#                           [--recorder-nice idle|N] [--cpus LIST] [--low-latency] [--rt-priority N]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C; writes DIR/metrics.json and prints the summary.
@@ -21,12 +21,15 @@
 # a lock-step step hops from process to process, and on one core no hop wakes another core.
 # --low-latency keeps idle CPUs polling, not halted, while the run lasts (holds
 # /dev/cpu_dma_latency at 0 us: needs root; idle CPUs spin meanwhile). Not with --in-process.
+# --rt-priority N runs the nodes (not the recorder) under SCHED_FIFO at priority N (1..99,
+# chrt -f N: needs root or CAP_SYS_NICE): a node woken by a message runs at once and is not
+# preempted by its peers' wake-ups mid-step. Its CPU time is capped by the kernel's RT throttling.
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false rt_priority=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -46,6 +49,7 @@ while [ $# -gt 0 ]; do
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
     --low-latency) lowlat=true; shift ;;
+    --rt-priority) [ $# -ge 2 ] || usage; rt_priority="$2"; shift 2 ;;
     -h|--help) usage ;;
     -*) echo "error: unknown option '$1'" >&2; usage ;;
     *) [ -z "$scenario" ] || { echo "error: more than one scenario given" >&2; usage; }; scenario="$1"; shift ;;
@@ -58,14 +62,22 @@ if [ "$recorder_nice" = idle ]; then
   else echo "[run] no chrt -i (util-linux): the recorder runs at nice 19, not SCHED_IDLE" >&2; recorder_prio=(nice -n 19); fi
 elif [[ "$recorder_nice" =~ ^[0-9]+$ ]] && [ "$recorder_nice" -le 19 ]; then recorder_prio=(nice -n "$recorder_nice")
 else echo "error: --recorder-nice must be idle or an integer in 0..19, got '$recorder_nice'" >&2; exit 2; fi
-pin=()
+node_wrap=()
 if [ -n "$cpus" ]; then
   [[ "$cpus" =~ ^[0-9]+(-[0-9]+)?(,[0-9]+(-[0-9]+)?)*$ ]] \
     || { echo "error: --cpus must be a CPU list such as 0 or 0,1 or 0-1, got '$cpus'" >&2; exit 2; }
   command -v taskset >/dev/null || { echo "error: --cpus needs taskset (util-linux), which is not installed" >&2; exit 2; }
   taskset -c "$cpus" true 2>/dev/null \
     || { echo "error: --cpus $cpus: not CPUs this machine lets us use ($(nproc) online)" >&2; exit 2; }
-  pin=(taskset -c "$cpus")
+  node_wrap=(taskset -c "$cpus")
+fi
+if [ -n "$rt_priority" ]; then
+  { [[ "$rt_priority" =~ ^[0-9]+$ ]] && [ "$rt_priority" -ge 1 ] && [ "$rt_priority" -le 99 ]; } \
+    || { echo "error: --rt-priority must be an integer in 1..99, got '$rt_priority'" >&2; exit 2; }
+  command -v chrt >/dev/null || { echo "error: --rt-priority needs chrt (util-linux), which is not installed" >&2; exit 2; }
+  chrt -f "$rt_priority" true 2>/dev/null \
+    || { echo "error: --rt-priority $rt_priority: SCHED_FIFO refused (needs root or CAP_SYS_NICE)" >&2; exit 2; }
+  node_wrap+=(chrt -f "$rt_priority")
 fi
 if $fleet; then
   $group && { echo "error: --fleet and --group-followers: choose one" >&2; exit 2; }
@@ -112,7 +124,7 @@ if $inprocess; then
   inproc_lvtd=(); [ "${lvtd_args[1]:-}" = "lvtd:=false" ] && inproc_lvtd=(--no-lvtd)
   inproc_fleet=(); $fleet && inproc_fleet=(--fleet); $fleet_leader && inproc_fleet+=(--fleet-leader)
   echo "[run] scenario $name in one process, domain $ROS_DOMAIN_ID, executor $executor" >&2
-  exec "${pin[@]}" python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
+  exec "${node_wrap[@]}" python -m usv_formation.inprocess "$scenario" "${inproc_lvtd[@]}" --out "$out" --executor "$executor" "${inproc_fleet[@]}"
 fi
 
 bin_sim="$ROOT/ros2_ws/install/usv_sim/lib/usv_sim/simulator"
@@ -166,24 +178,24 @@ fi
 while read -r vname role; do
   case "$role" in
     leader) $fleet_leader && continue
-            start "$vname" "$out/logs/$vname.log" "${pin[@]}" "$bin_leader" --executor "$executor" --ros-args \
+            start "$vname" "$out/logs/$vname.log" "${node_wrap[@]}" "$bin_leader" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
     follower) { $group || $fleet; } && continue
-              start "$vname" "$out/logs/$vname.log" "${pin[@]}" "$bin_follower" --executor "$executor" --ros-args \
+              start "$vname" "$out/logs/$vname.log" "${node_wrap[@]}" "$bin_follower" --executor "$executor" --ros-args \
               -r __ns:=/"$vname" -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true ;;
   esac
 done < <(echo "$info" | tail -n +2)
 if $fleet; then
   with_leader=(); $fleet_leader && with_leader=(--with-leader)
-  start fleet "$out/logs/fleet.log" "${pin[@]}" "$bin_fleet" --executor "$executor" "${with_leader[@]}" --ros-args \
+  start fleet "$out/logs/fleet.log" "${node_wrap[@]}" "$bin_fleet" --executor "$executor" "${with_leader[@]}" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
 fi
 if $group; then
-  start followers "$out/logs/followers.log" "${pin[@]}" "$bin_followers" --executor "$executor" --ros-args \
+  start followers "$out/logs/followers.log" "${node_wrap[@]}" "$bin_followers" --executor "$executor" --ros-args \
     -p scenario:="$scenario" "${lvtd_args[@]}" "${lockstep_p[@]}" -p use_sim_time:=true
 fi
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
-"${pin[@]}" "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
+"${node_wrap[@]}" "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
   -p step_timeout_s:="$step_timeout" -p startup_timeout_s:="$startup_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
 sim_pid=$!

@@ -52,6 +52,9 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     (["scenarios/straight_triangle.yaml", "--split-bag"], "[--split-bag S]"),   # the usage text
     (["scenarios/straight_triangle.yaml", "--recorder-nice", "20"], "--recorder-nice must be idle or an integer in 0..19, got '20'"),
     (["scenarios/straight_triangle.yaml", "--recorder-nice", "-1"], "--recorder-nice must be idle or an integer in 0..19, got '-1'"),
+    (["scenarios/straight_triangle.yaml", "--rt-priority", "0"], "--rt-priority must be an integer in 1..99, got '0'"),
+    (["scenarios/straight_triangle.yaml", "--rt-priority", "100"], "--rt-priority must be an integer in 1..99, got '100'"),
+    (["scenarios/straight_triangle.yaml", "--rt-priority", "high"], "--rt-priority must be an integer in 1..99, got 'high'"),
 ])
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)
@@ -192,6 +195,41 @@ def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_p
 def test_low_latency_refuses_what_it_cannot_do(repo, tmp_path, args, env, expect):
     r = _run(repo, "scenarios/straight_triangle.yaml", *args, "--out", tmp_path / "out", timeout=120, env=env)
     assert r.returncode == 2 and expect in r.stderr, r.stderr[-2000:]
+    assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
+
+
+def _fifo_allowed() -> bool:
+    return subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not _fifo_allowed(), reason="SCHED_FIFO needs root or CAP_SYS_NICE")
+def test_rt_priority_runs_the_nodes_under_sched_fifo(repo, tmp_path, line_path):
+    """--rt-priority 10: the nodes run under SCHED_FIFO 10, the recorder stays at nice 10, and
+    the numbers are the headless run's."""
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    r = _run(repo, p, "--rt-priority", "10", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    info = json.loads((tmp_path / "out" / "run_info.json").read_text())
+    assert info["sched_policy"] == "SCHED_FIFO 10" and all(v == 0 for v in info["missed_steps"].values())
+    assert "(SCHED_OTHER, nice 10)" in (tmp_path / "out" / "logs" / "recorder.log").read_text()
+    for node in ("leader", "follower_1", "follower_2"):
+        assert "SCHED_FIFO 10" in (tmp_path / "out" / "logs" / f"{node}.log").read_text(), node
+    assert_same_metrics(json.loads((tmp_path / "out" / "metrics.json").read_text()),
+                        run_headless(load_scenario(p)).metrics, tol=0.0)
+    assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
+    assert not _no_orphans()
+
+
+def test_rt_priority_says_when_sched_fifo_is_refused(repo, tmp_path):
+    """A chrt that refuses (as for a user without CAP_SYS_NICE): one line, nothing started."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "chrt").write_text("#!/bin/sh\necho 'chrt: failed to set pid 0 policy: Operation not permitted' >&2\nexit 1\n")
+    (fake / "chrt").chmod(0o755)
+    r = _run(repo, "scenarios/straight_triangle.yaml", "--rt-priority", "10", "--out", tmp_path / "out", timeout=120,
+             env={"PATH": f"{fake}:{os.environ['PATH']}"})
+    assert r.returncode == 2 and "--rt-priority 10: SCHED_FIFO refused (needs root or CAP_SYS_NICE)" in r.stderr, r.stderr
     assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
 
 

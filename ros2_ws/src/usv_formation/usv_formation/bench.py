@@ -29,6 +29,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                followers in one process, not recorded), lockstep_fleet_leader and
                                lockstep_ceiling; recorder_overhead_lowlat_pct as
                                recorder_overhead_pct, with --low-latency
+  *_rt_rtf                     the same five with --low-latency and the nodes under SCHED_FIFO
+                               (--rt-priority 10; needs root, else skipped), and
+                               recorder_overhead_rt_pct
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
@@ -55,6 +58,7 @@ from .inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
 PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
+RT_PRIORITY = 10     # SCHED_FIFO priority of the *_rt_rtf runs
 FOLLOWERS = (2, 5, 10, 20, 50)
 # how the followers run: (key infix, label, run_scenario.sh flags)
 WAYS = (("", "one process each", {}), ("_grouped", "in one process", {"group": True}),
@@ -103,14 +107,14 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
-                     cpus: str = "", low_latency: bool = False) -> float:
+                     cpus: str = "", low_latency: bool = False, rt_priority: int = 0) -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else []) + (["--low-latency"] if low_latency else [])
+           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else []) + (["--low-latency"] if low_latency else []) + (["--rt-priority", str(rt_priority)] if rt_priority else [])
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -131,16 +135,24 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
-def overhead_pairs(repo: Path, scenario_path: Path, tmp: Path, low_latency: bool = False, tag: str = "") -> dict:
+def overhead_pairs(repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
     """PAIRS alternating recorded and unrecorded runs: their RTFs, medians and the overhead [%]."""
     recs, norecs = [], []
     for i in range(PAIRS):
-        recs.append(multiprocess_rtf(repo, scenario_path, tmp, record=True, low_latency=low_latency, tag=f"_{tag}rec{i}"))
-        norecs.append(multiprocess_rtf(repo, scenario_path, tmp, record=False, low_latency=low_latency,
-                                       tag=f"_{tag}norec{i}"))
+        recs.append(multiprocess_rtf(repo, scenario_path, tmp, record=True, tag=f"_{tag}rec{i}", **how))
+        norecs.append(multiprocess_rtf(repo, scenario_path, tmp, record=False, tag=f"_{tag}norec{i}", **how))
     rec, norec = median(recs), median(norecs)
     return {"recorded_runs": recs, "unrecorded_runs": norecs, "recorded": rec, "unrecorded": norec,
             "overhead_pct": 100.0 * (norec - rec) / norec}
+
+
+def fifo_unavailable(priority: int) -> str:
+    """"" if this process may start children under SCHED_FIFO at `priority`, else why not."""
+    try:
+        r = subprocess.run(["chrt", "-f", str(priority), "true"], capture_output=True, text=True)
+    except FileNotFoundError:
+        return "no chrt (util-linux)"
+    return "" if r.returncode == 0 else f"SCHED_FIFO refused: {r.stderr.strip()}"
 
 
 def followers_scenario(repo: Path, n: int, duration: float, tmp: Path) -> Path:
@@ -189,13 +201,18 @@ def main(argv: list[str] | None = None) -> int:
         lowlat = cpu_latency.unavailable()       # "" if --low-latency can run here
         if lowlat:
             print(f"  the --low-latency variants are skipped: {lowlat}", file=sys.stderr, flush=True)
-        for key, typed, hold in (("lockstep_ceiling", False, False), ("lockstep_ceiling_typed", True, False),
-                                 ("lockstep_ceiling_lowlat", False, True)):
-            if hold and lowlat:
+        rt = lowlat or fifo_unavailable(RT_PRIORITY)
+        if rt:
+            print(f"  the --rt-priority variants are skipped: {rt}", file=sys.stderr, flush=True)
+        for key, typed, hold, prio in (("lockstep_ceiling", False, False, 0), ("lockstep_ceiling_typed", True, False, 0),
+                                       ("lockstep_ceiling_lowlat", False, True, 0),
+                                       ("lockstep_ceiling_rt", False, True, RT_PRIORITY)):
+            if (hold and lowlat) or (prio and rt):
                 res[f"{key}_rtf"] = res[f"{key}_ms_per_step"] = None
                 continue
             with cpu_latency.held() if hold else contextlib.nullcontext():
-                probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed)
+                probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed,
+                                        rt_priority=prio)
             res[f"{key}_rtf"], res[f"{key}_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
@@ -215,10 +232,12 @@ def main(argv: list[str] | None = None) -> int:
                            "lockstep_multiprocess_unrecorded_lowlat_rtf": dict(low_latency=True),
                            "lockstep_grouped_lowlat_rtf": dict(group=True, low_latency=True),
                            "lockstep_fleet_leader_lowlat_rtf": dict(fleet="leader", low_latency=True)}
-        if lowlat:
-            res.update({k: None for k in lowlat_variants})
-        else:
-            variants.update(lowlat_variants)
+        rt_variants = {k.replace("_lowlat_", "_rt_"): dict(how, rt_priority=RT_PRIORITY) for k, how in lowlat_variants.items()}
+        for skip, these in ((lowlat, lowlat_variants), (rt, rt_variants)):
+            if skip:
+                res.update({k: None for k in these})
+            else:
+                variants.update(these)
         for case in CASES:
             print(f"  {case}: --fleet-leader, --cpus 0" + ("" if lowlat else ", --low-latency") + " ...",
                   file=sys.stderr, flush=True)
@@ -234,6 +253,15 @@ def main(argv: list[str] | None = None) -> int:
             res["lockstep_multiprocess_lowlat_recorded_runs"] = pairs["recorded_runs"]
             res["lockstep_multiprocess_lowlat_unrecorded_runs"] = pairs["unrecorded_runs"]
             res["recorder_overhead_lowlat_pct"] = pairs["overhead_pct"]
+        res["recorder_overhead_rt_pct"] = None
+        if not rt:
+            print(f"  recorder overhead with --low-latency --rt-priority {RT_PRIORITY} ({PAIRS} pairs) ...",
+                  file=sys.stderr, flush=True)
+            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, low_latency=True,
+                                   rt_priority=RT_PRIORITY, tag="rt")
+            res["lockstep_multiprocess_rt_recorded_runs"] = pairs["recorded_runs"]
+            res["lockstep_multiprocess_rt_unrecorded_runs"] = pairs["unrecorded_runs"]
+            res["recorder_overhead_rt_pct"] = pairs["overhead_pct"]
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)
@@ -281,17 +309,20 @@ def main(argv: list[str] | None = None) -> int:
           + ", ".join(f"{c} {res[f'lockstep_multiprocess_unrecorded_pinned_rtf_{c}']:.1f}x" for c in CASES)
           + "; two processes (--fleet-leader) "
           + ", ".join(f"{c} {res[f'lockstep_fleet_leader_pinned_rtf_{c}']:.1f}x" for c in CASES))
-    if res["lockstep_ceiling_lowlat_rtf"] is None:
-        print("idle CPUs polling (--low-latency): skipped, the latency device is not ours to hold")
-    else:
-        per_case = lambda key: ", ".join(f"{c} {res[f'{key}_{c}']:.1f}x" for c in CASES)  # noqa: E731
-        print("idle CPUs polling (--low-latency): one process per node, recorded "
-              + per_case("lockstep_multiprocess_lowlat_rtf") + "; not recorded "
-              + per_case("lockstep_multiprocess_unrecorded_lowlat_rtf")
-              + f" (recorder_overhead_lowlat_pct {res['recorder_overhead_lowlat_pct']:.0f} %, medians of {PAIRS} pairs); followers in one "
-              "process " + per_case("lockstep_grouped_lowlat_rtf") + "; two processes (--fleet-leader) "
-              + per_case("lockstep_fleet_leader_lowlat_rtf")
-              + f"; ceiling {res['lockstep_ceiling_lowlat_rtf']:.1f}x ({res['lockstep_ceiling_lowlat_ms_per_step']:.2f} ms per step)")
+    per_case = lambda key: ", ".join(f"{c} {res[f'{key}_{c}']:.1f}x" for c in CASES)  # noqa: E731
+    for tier, label in (("lowlat", "idle CPUs polling (--low-latency)"),
+                        ("rt", f"idle CPUs polling and the nodes under SCHED_FIFO (--low-latency --rt-priority {RT_PRIORITY})")):
+        if res[f"lockstep_ceiling_{tier}_rtf"] is None:
+            print(f"{label}: skipped (needs root)")
+            continue
+        print(f"{label}: one process per node, recorded "
+              + per_case(f"lockstep_multiprocess_{tier}_rtf") + "; not recorded "
+              + per_case(f"lockstep_multiprocess_unrecorded_{tier}_rtf")
+              + f" (recorder_overhead_{tier}_pct {res[f'recorder_overhead_{tier}_pct']:.0f} %, medians of {PAIRS} pairs); "
+              "followers in one process " + per_case(f"lockstep_grouped_{tier}_rtf") + "; two processes (--fleet-leader) "
+              + per_case(f"lockstep_fleet_leader_{tier}_rtf")
+              + f"; ceiling {res[f'lockstep_ceiling_{tier}_rtf']:.1f}x "
+              f"({res[f'lockstep_ceiling_{tier}_ms_per_step']:.2f} ms per step)")
     print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^33}"
           f"{'one fleet node':^26}")
     print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"

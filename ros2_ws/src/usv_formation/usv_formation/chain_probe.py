@@ -1,6 +1,7 @@
 """The lock-step graph's messages with no work in them: how fast can rclpy go here?
 
     python -m usv_formation.chain_probe [--followers N] [--steps K] [--executor events|single] [--typed]
+                                        [--rt-priority N]
 
 starts N + 2 processes (a simulator, a leader, N followers), as run_scenario.sh
 does for a paper case with N = 2, and steps them lock-step through the same topics,
@@ -181,11 +182,15 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str, typ
 
 
 def run(followers: int = 2, steps: int = 3000, executor: str = "events", typed: bool = False,
-        timeout: float = 600.0) -> dict:
-    """Start the graph's processes, step it `steps` times, stop it; the simulator's timing."""
+        timeout: float = 600.0, rt_priority: int = 0) -> dict:
+    """Start the graph's processes, step it `steps` times, stop it; the simulator's timing.
+
+    rt_priority > 0 starts them under SCHED_FIFO at that priority, as run_scenario.sh
+    --rt-priority does (needs root or CAP_SYS_NICE)."""
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))      # so that `finally` stops the others
     names = ["leader"] + [f"follower_{i}" for i in range(1, followers + 1)]
-    base = [sys.executable, "-m", "usv_formation.chain_probe", "--steps", str(steps), "--executor", executor,
+    fifo = ["chrt", "-f", str(rt_priority)] if rt_priority else []
+    base = fifo + [sys.executable, "-m", "usv_formation.chain_probe", "--steps", str(steps), "--executor", executor,
             "--names", ",".join(names)] + (["--typed"] if typed else [])
     others = [subprocess.Popen(base + ["--role", "leader" if i == 0 else "follower", "--name", nm],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -209,17 +214,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--executor", choices=("events", "single"), default="events")
     ap.add_argument("--typed", action="store_true", help="message objects instead of serialized messages")
+    ap.add_argument("--rt-priority", type=int, default=0, help="run the processes under SCHED_FIFO at this priority")
     ap.add_argument("--role", choices=("simulator", "leader", "follower"), help=argparse.SUPPRESS)
     ap.add_argument("--name", help=argparse.SUPPRESS)
     ap.add_argument("--names", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.followers < 1 or args.steps < 1:
         ap.error("--followers and --steps must be >= 1")
+    if not 0 <= args.rt_priority <= 99:
+        ap.error(f"--rt-priority must be in 0..99 (0: not SCHED_FIFO), got {args.rt_priority}")
     if args.role:
         return _node(args.role, args.name, args.names.split(","), args.steps, args.executor, args.typed)
     if "ROS_DOMAIN_ID" not in os.environ:
         print("note: ROS_DOMAIN_ID is not set; using the default domain 0", file=sys.stderr)
-    print(json.dumps(run(args.followers, args.steps, args.executor, args.typed)))
+    print(json.dumps(run(args.followers, args.steps, args.executor, args.typed, rt_priority=args.rt_priority)))
     return 0
 
 

@@ -23,7 +23,8 @@ from sensor_msgs.msg import JointState
 
 from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
 from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, subscribe_decoded
+from usv_sim.nodes.common import (PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, sched_policy,
+                                  subscribe_decoded)
 
 TERM_NAMES = ("d_hat_u", "d_hat_v", "d_hat_r",            # the observer's estimate, eq. (9)
               "xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
@@ -80,6 +81,10 @@ class ControllerNode(Node):
         self.controller.reset()
 
     # --- shared mechanics ----------------------------------------------------------
+    def mode(self) -> str:
+        """For the start-up line: lock-step or real time, and the process's scheduling."""
+        return f"{'lock-step' if self.lockstep else 'real time'}, {sched_policy()}"
+
     def new_step(self, k: int) -> bool:
         """True if step k is to be computed; answers a repeated step from the cache."""
         if k == self.last_k:

@@ -101,7 +101,7 @@ class FollowerNode(ControllerNode):
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.get_logger().info(f"follower '{self.vessel.name}' of '{leader}', offset "
                                f"({self.vessel.offset[0]:.3f}, {self.vessel.offset[1]:.3f}) m, "
-                               f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
+                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}")
 
     @property
     def controller(self):

@@ -26,7 +26,7 @@ class LeaderNode(ControllerNode):
         self.state_pub = self.create_publisher(MultiDOFJointTrajectory, "formation_state", PUBLISH_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, "leader_pose", PUBLISH_QOS)
         self.get_logger().info(f"leader '{self.vessel.name}' on {self.scenario.reference['type']} path, "
-                               f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
+                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}")
 
     @property
     def controller(self):

@@ -50,7 +50,8 @@ from std_msgs.msg import Bool, UInt64
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.nodes.messages import TRUTH_TOPIC
-from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, make_executor, pop_executor_arg, spin_until_done
+from usv_sim.nodes.common import (DeclaredParameters, NodeSetupError, make_executor, pop_executor_arg, sched_policy,
+                                  spin_until_done)
 
 from ..bag.definitions import msg_text, normalize
 from ..bag.writer import BagWriter
@@ -186,9 +187,8 @@ class RecorderNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._tick, clock=wall)
         self.create_timer(1.0, self._discover, clock=wall)
-        policy = {os.SCHED_IDLE: "SCHED_IDLE", os.SCHED_BATCH: "SCHED_BATCH"}.get(os.sched_getscheduler(0), "SCHED_OTHER")
         self.get_logger().info(f"recording {len(self.topics)} topics of '{self.scenario.name}' to {out} "
-                               f"({policy}, nice {os.nice(0)})")
+                               f"({sched_policy()}, nice {os.nice(0)})")
 
     def _subscribe(self, topic: str, type_name: str, qos) -> None:
         pkg, _, name = normalize(type_name).split("/")

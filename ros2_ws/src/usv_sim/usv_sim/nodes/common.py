@@ -1,6 +1,7 @@
 """Helpers every node of the system shares: declared parameters with ranges, QoS, main()."""
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 
@@ -19,6 +20,16 @@ STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Rel
 # starved of CPU for a while catches up instead of losing messages (the lock-step does
 # not wait for it).  Subscribers keep STEP_QOS.
 PUBLISH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def sched_policy() -> str:
+    """This process's scheduling policy, e.g. "SCHED_OTHER" or "SCHED_FIFO 10" (run_scenario.sh
+    --rt-priority 10)."""
+    policy = os.sched_getscheduler(0)
+    names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR",
+             os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}
+    name = names.get(policy, f"policy {policy}")
+    return f"{name} {os.sched_getparam(0).sched_priority}" if policy in (os.SCHED_FIFO, os.SCHED_RR) else name
 
 
 class NodeSetupError(RuntimeError):

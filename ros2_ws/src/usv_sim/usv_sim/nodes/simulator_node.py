@@ -56,7 +56,8 @@ from usv_sim.core.scenario import load_scenario
 from usv_sim.core.world import build_plant
 
 from . import messages as msg
-from .common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, run_node, subscribe_decoded
+from .common import (PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, run_node, sched_policy,
+                     subscribe_decoded)
 
 WATCHDOG_PERIOD_S = 0.02
 # When every vessel is degraded nothing drives the pace: wait this long per step for any
@@ -453,6 +454,8 @@ class SimulatorNode(Node):
                     "recorder_wait_s": self.held_s, "cpu_affinity": sorted(os.sched_getaffinity(0)),
                     # the idle-latency bound in force (run_scenario.sh --low-latency: 0); None: unknown
                     "cpu_dma_latency_us": cpu_latency.current_us(),
+                    # the simulator's scheduling (run_scenario.sh --rt-priority N: "SCHED_FIFO N")
+                    "sched_policy": sched_policy(),
                     "missed_steps": metrics["missed_steps"]}, indent=2) + "\n")
             missed = {k: v for k, v in metrics["missed_steps"].items() if v}
             self.get_logger().info(f"done: {sim_t:g} s simulated in {wall:.1f} s wall "
