@@ -133,16 +133,18 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
     assert bag.count("/leader/odom") > 0
 
 
-def test_stopped_recorder_holds_the_simulator(tmp_path, scenario):
+@pytest.mark.parametrize("priority", [(), ("--recorder-nice", "idle")], ids=["nice10", "sched_idle"])
+def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     """A stopped recorder (SIGSTOP: as starved as a process gets) makes the simulator wait
     for it: 3 s stopped at a few times real time is more steps than the publishers'
     1000-sample history. Nothing is lost, not even the messages in flight at the freeze
-    (they were, with Fast DDS's 3 s heartbeat: docs/reliability.md)."""
+    (they were, with Fast DDS's 3 s heartbeat: docs/reliability.md), at the default nice 10
+    or under SCHED_IDLE (which once lost a topic's tail here: docs/reliability.md)."""
     scen = scenario(40.0)
     out = tmp_path / "out"
     sim_log = out / "logs" / "simulator.log"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain)
+        run = _start_run(scen, out, domain, *priority)
         try:
             _wait_log(sim_log, "real-time factor")                     # stepping
             recorder = _pids(f"lib/usv_formation/recorder .*scenario:={scen}")

@@ -257,3 +257,21 @@ def test_cpu_latency_held_asks_for_zero_and_says_why_it_cannot(tmp_path, monkeyp
     with pytest.raises(cpu_latency.Unavailable, match="cannot hold .*missing: No such file or directory"):
         with cpu_latency.held():
             pass
+
+
+def test_repeat_test_counts_passes_and_failures(repo, tmp_path):
+    ok = "tests/test_blocks.py::test_observer_stable_for_any_bandwidth"
+    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "2", ok], cwd=repo,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "run 2 of 2: passed" in r.stdout and f"2 of 2 runs passed: {ok}" in r.stdout
+    bad = tmp_path / "test_always_fails.py"
+    bad.write_text("def test_fails():\n    assert False\n")
+    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "2", str(bad)], cwd=repo,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1 and "0 of 2 runs passed" in r.stdout and "run 1 of 2: FAILED" in r.stdout
+    log = r.stdout.split("FAILED (")[1].split(")")[0]
+    assert "assert False" in open(log).read()
+    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "0", ok], cwd=repo,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "-n must be a whole number >= 1, got '0'" in r.stderr
