@@ -10,7 +10,6 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from rosutil import private_domain
-from test_ros_graph import run_in_process
 from usv_formation.nodes.follower_node import FollowerNode
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.disturbance import DisturbanceSpec, FleetDisturbance

@@ -1,7 +1,6 @@
 """The ROS 2 graph: in-process lock-step run, parity with the headless core, missing follower."""
 import json
 
-import numpy as np
 import pytest
 from rosutil import private_domain
 from usv_formation.core.runner import run_headless

@@ -1,7 +1,5 @@
 """Scenario files: the paper's tables as loaded, and one clear error per kind of bad input."""
 import math
-import subprocess
-import sys
 from dataclasses import fields
 from pathlib import Path
 

@@ -114,7 +114,13 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     from .soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"] + ([] if record else ["--no-record"]) + (["--group-followers"] if group else []) + {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet] + (["--cpus", cpus] if cpus else []) + (["--low-latency"] if low_latency else []) + (["--rt-priority", str(rt_priority)] if rt_priority else [])
+           "--startup-timeout", "300"]
+    cmd += [] if record else ["--no-record"]
+    cmd += ["--group-followers"] if group else []
+    cmd += {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet]
+    cmd += ["--cpus", cpus] if cpus else []
+    cmd += ["--low-latency"] if low_latency else []
+    cmd += ["--rt-priority", str(rt_priority)] if rt_priority else []
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -246,22 +252,17 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, tag=f"_{key}", **{"record": False, **how})
         for key in variants:
             res[key] = min(res[f"{key}_{c}"] for c in CASES)
-        res["recorder_overhead_lowlat_pct"] = None
-        if not lowlat:
-            print(f"  recorder overhead with --low-latency ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
-            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, low_latency=True, tag="l")
-            res["lockstep_multiprocess_lowlat_recorded_runs"] = pairs["recorded_runs"]
-            res["lockstep_multiprocess_lowlat_unrecorded_runs"] = pairs["unrecorded_runs"]
-            res["recorder_overhead_lowlat_pct"] = pairs["overhead_pct"]
-        res["recorder_overhead_rt_pct"] = None
-        if not rt:
-            print(f"  recorder overhead with --low-latency --rt-priority {RT_PRIORITY} ({PAIRS} pairs) ...",
-                  file=sys.stderr, flush=True)
-            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, low_latency=True,
-                                   rt_priority=RT_PRIORITY, tag="rt")
-            res["lockstep_multiprocess_rt_recorded_runs"] = pairs["recorded_runs"]
-            res["lockstep_multiprocess_rt_unrecorded_runs"] = pairs["unrecorded_runs"]
-            res["recorder_overhead_rt_pct"] = pairs["overhead_pct"]
+        for tier, skip, how, flags in (("lowlat", lowlat, dict(low_latency=True), "--low-latency"),
+                                       ("rt", rt, dict(low_latency=True, rt_priority=RT_PRIORITY),
+                                        f"--low-latency --rt-priority {RT_PRIORITY}")):
+            res[f"recorder_overhead_{tier}_pct"] = None
+            if skip:
+                continue
+            print(f"  recorder overhead with {flags} ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
+            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, tag=tier, **how)
+            res[f"lockstep_multiprocess_{tier}_recorded_runs"] = pairs["recorded_runs"]
+            res[f"lockstep_multiprocess_{tier}_unrecorded_runs"] = pairs["unrecorded_runs"]
+            res[f"recorder_overhead_{tier}_pct"] = pairs["overhead_pct"]
         for n in FOLLOWERS:
             dur = {2: duration, 5: duration, 10: duration / 2, 20: duration / 4, 50: duration / 10}[n]
             scen = followers_scenario(repo, n, dur, tmp)

@@ -11,7 +11,6 @@ import heapq
 import sys
 import time
 
-import rclpy
 import yaml
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
