@@ -8,6 +8,7 @@ import pytest
 
 from test_ros_graph import assert_same_metrics
 from usv_formation.bag.reader import read_bag
+from usv_formation.bench import fifo_unavailable
 from usv_formation.core.runner import run_headless
 from usv_sim.core.scenario import load_scenario
 
@@ -198,11 +199,7 @@ def test_low_latency_refuses_what_it_cannot_do(repo, tmp_path, args, env, expect
     assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
 
 
-def _fifo_allowed() -> bool:
-    return subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode == 0
-
-
-@pytest.mark.skipif(not _fifo_allowed(), reason="SCHED_FIFO needs root or CAP_SYS_NICE")
+@pytest.mark.skipif(bool(fifo_unavailable(10)), reason="SCHED_FIFO needs root or CAP_SYS_NICE")
 def test_rt_priority_runs_the_nodes_under_sched_fifo(repo, tmp_path, line_path):
     """--rt-priority 10: the nodes run under SCHED_FIFO 10, the recorder stays at nice 10, and
     the numbers are the headless run's."""

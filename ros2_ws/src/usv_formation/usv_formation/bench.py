@@ -59,6 +59,14 @@ from .inprocess import run_graph
 CASES = ("circle_parallel", "straight_triangle")
 PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
 RT_PRIORITY = 10     # SCHED_FIFO priority of the *_rt_rtf runs
+# settings that need root, measured where they can be had: key infix -> (multiprocess_rtf
+# keywords, the run_scenario.sh flags, what they do)
+TIERS = {"lowlat": (dict(low_latency=True), "--low-latency", "idle CPUs polling"),
+         "rt": (dict(low_latency=True, rt_priority=RT_PRIORITY), f"--low-latency --rt-priority {RT_PRIORITY}",
+                "idle CPUs polling and the nodes under SCHED_FIFO")}
+# the runs of each tier, both cases (not recorded unless said); {} is the tier's infix
+TIER_VARIANTS = {"lockstep_multiprocess_{}_rtf": dict(record=True), "lockstep_multiprocess_unrecorded_{}_rtf": {},
+                 "lockstep_grouped_{}_rtf": dict(group=True), "lockstep_fleet_leader_{}_rtf": dict(fleet="leader")}
 FOLLOWERS = (2, 5, 10, 20, 50)
 # how the followers run: (key infix, label, run_scenario.sh flags)
 WAYS = (("", "one process each", {}), ("_grouped", "in one process", {"group": True}),
@@ -204,21 +212,18 @@ def main(argv: list[str] | None = None) -> int:
                 res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        lowlat = cpu_latency.unavailable()       # "" if --low-latency can run here
-        if lowlat:
-            print(f"  the --low-latency variants are skipped: {lowlat}", file=sys.stderr, flush=True)
-        rt = lowlat or fifo_unavailable(RT_PRIORITY)
-        if rt:
-            print(f"  the --rt-priority variants are skipped: {rt}", file=sys.stderr, flush=True)
-        for key, typed, hold, prio in (("lockstep_ceiling", False, False, 0), ("lockstep_ceiling_typed", True, False, 0),
-                                       ("lockstep_ceiling_lowlat", False, True, 0),
-                                       ("lockstep_ceiling_rt", False, True, RT_PRIORITY)):
-            if (hold and lowlat) or (prio and rt):
-                res[f"{key}_rtf"] = res[f"{key}_ms_per_step"] = None
-                continue
-            with cpu_latency.held() if hold else contextlib.nullcontext():
+        why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
+        why_not["rt"] = why_not["lowlat"] or fifo_unavailable(RT_PRIORITY)
+        for tier, (_, flags, _) in TIERS.items():
+            if why_not[tier]:
+                print(f"  the {flags} variants are skipped: {why_not[tier]}", file=sys.stderr, flush=True)
+        probes = [("lockstep_ceiling", False, {}), ("lockstep_ceiling_typed", True, {})]
+        probes += [(f"lockstep_ceiling_{tier}", False, how) for tier, (how, _, _) in TIERS.items() if not why_not[tier]]
+        res.update({f"lockstep_ceiling_{tier}_{m}": None for tier in TIERS if why_not[tier] for m in ("rtf", "ms_per_step")})
+        for key, typed, how in probes:
+            with cpu_latency.held() if how.get("low_latency") else contextlib.nullcontext():
                 probe = chain_probe.run(followers=2, steps=int(duration / chain_probe.PERIOD_S), typed=typed,
-                                        rt_priority=prio)
+                                        rt_priority=how.get("rt_priority", 0))
             res[f"{key}_rtf"], res[f"{key}_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
@@ -234,29 +239,23 @@ def main(argv: list[str] | None = None) -> int:
         variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded unless said
                     "lockstep_multiprocess_unrecorded_pinned_rtf": dict(cpus="0"),
                     "lockstep_fleet_leader_pinned_rtf": dict(fleet="leader", cpus="0")}
-        lowlat_variants = {"lockstep_multiprocess_lowlat_rtf": dict(record=True, low_latency=True),
-                           "lockstep_multiprocess_unrecorded_lowlat_rtf": dict(low_latency=True),
-                           "lockstep_grouped_lowlat_rtf": dict(group=True, low_latency=True),
-                           "lockstep_fleet_leader_lowlat_rtf": dict(fleet="leader", low_latency=True)}
-        rt_variants = {k.replace("_lowlat_", "_rt_"): dict(how, rt_priority=RT_PRIORITY) for k, how in lowlat_variants.items()}
-        for skip, these in ((lowlat, lowlat_variants), (rt, rt_variants)):
-            if skip:
-                res.update({k: None for k in these})
+        for tier, (how, _, _) in TIERS.items():
+            these = {key.format(tier): dict(extra, **how) for key, extra in TIER_VARIANTS.items()}
+            if why_not[tier]:
+                res.update(dict.fromkeys(these))
             else:
                 variants.update(these)
         for case in CASES:
-            print(f"  {case}: --fleet-leader, --cpus 0" + ("" if lowlat else ", --low-latency") + " ...",
-                  file=sys.stderr, flush=True)
+            flags = ["--fleet-leader", "--cpus 0"] + [f for t, (_, f, _) in TIERS.items() if not why_not[t]]
+            print(f"  {case}: " + ", ".join(flags) + " ...", file=sys.stderr, flush=True)
             short = _short(repo, case, duration, tmp)
             for key, how in variants.items():
                 res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, tag=f"_{key}", **{"record": False, **how})
         for key in variants:
             res[key] = min(res[f"{key}_{c}"] for c in CASES)
-        for tier, skip, how, flags in (("lowlat", lowlat, dict(low_latency=True), "--low-latency"),
-                                       ("rt", rt, dict(low_latency=True, rt_priority=RT_PRIORITY),
-                                        f"--low-latency --rt-priority {RT_PRIORITY}")):
+        for tier, (how, flags, _) in TIERS.items():
             res[f"recorder_overhead_{tier}_pct"] = None
-            if skip:
+            if why_not[tier]:
                 continue
             print(f"  recorder overhead with {flags} ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
             pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, tag=tier, **how)
@@ -311,8 +310,8 @@ def main(argv: list[str] | None = None) -> int:
           + "; two processes (--fleet-leader) "
           + ", ".join(f"{c} {res[f'lockstep_fleet_leader_pinned_rtf_{c}']:.1f}x" for c in CASES))
     per_case = lambda key: ", ".join(f"{c} {res[f'{key}_{c}']:.1f}x" for c in CASES)  # noqa: E731
-    for tier, label in (("lowlat", "idle CPUs polling (--low-latency)"),
-                        ("rt", f"idle CPUs polling and the nodes under SCHED_FIFO (--low-latency --rt-priority {RT_PRIORITY})")):
+    for tier, (_, flags, what) in TIERS.items():
+        label = f"{what} ({flags})"
         if res[f"lockstep_ceiling_{tier}_rtf"] is None:
             print(f"{label}: skipped (needs root)")
             continue
