@@ -169,9 +169,13 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     # past the history would be missing on every topic), and the 0.1 s heartbeat repairs
     # what the freeze dropped: every step once on every per-step topic
     dt_ns = 10_000_000
-    for topic in per_step:
+    wrong = {}                  # every topic that is not one message per step, with what it holds
+    for topic in sorted(per_step):
         steps = [(t + dt_ns // 2) // dt_ns for t, _ in bag.messages[topic]]
-        assert steps == list(range(4000)), (topic, len(steps), sorted(set(range(4000)) - set(steps))[:10])
+        if steps != list(range(4000)):
+            wrong[topic] = (len(steps), sorted(set(range(4000)) - set(steps))[:5])
+    # a loss of this kind has been seen (docs/reliability.md): keep what the nodes said about it
+    assert not wrong, (wrong, (out / "logs" / "recorder.log").read_text()[-3000:])
 
 
 def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):
