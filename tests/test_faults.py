@@ -136,7 +136,7 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
 @pytest.mark.parametrize("priority", [(), ("--recorder-nice", "idle")], ids=["nice10", "sched_idle"])
 def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     """A stopped recorder (SIGSTOP: as starved as a process gets) makes the simulator wait
-    for it: 3 s stopped at a few times real time is more steps than the publishers'
+    for it: 5 s stopped at a few times real time is more steps than the publishers'
     1000-sample history. Nothing is lost, not even the messages in flight at the freeze
     (they were, with Fast DDS's 3 s heartbeat: docs/reliability.md), at the default nice 10
     or under SCHED_IDLE (which once lost a topic's tail here: docs/reliability.md)."""
@@ -152,7 +152,10 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
             os.kill(recorder[0], signal.SIGSTOP)
             try:
                 _wait_log(sim_log, "waiting for the recorder")
-                time.sleep(3.0)
+                # 5 s, for a hold of at least 3 s: a slow recorder (SCHED_IDLE) may have made the
+                # simulator wait before the stop, so the line above can be older than the stop,
+                # and the hold that matters begins only once the simulator is 300 steps ahead
+                time.sleep(5.0)
             finally:
                 os.kill(recorder[0], signal.SIGCONT)
             _, stderr = run.communicate(timeout=240)
