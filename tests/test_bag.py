@@ -21,7 +21,7 @@ from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
-from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, expected_topics
+from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns, expected_topics
 from usv_sim.core.scenario import load_scenario
 from usv_sim.nodes.messages import TRUTH_FIELDS
 from rclpy.parameter import Parameter
@@ -133,6 +133,30 @@ def test_a_controller_gone_silent_does_not_hold_a_recorded_run(tmp_path, line_pa
     assert bag.count("/follower_2/cmd_wrench") == 50
     for topic in ("/follower_1/cmd_wrench", "/follower_2/odom", "/simulator/truth"):
         assert bag.count(topic) == 300, topic
+
+
+@pytest.mark.timeout(120)
+def test_messages_the_executor_is_not_told_of_are_taken_from_the_reader(tmp_path, line_path, monkeypatch):
+    """From step 50 the executor hears nothing more of /follower_1/control_terms (its
+    subscription is taken off the node's list, as if every new-message event were lost),
+    while its messages still reach the reader: the recorder takes them from the reader,
+    says so, and the bag is whole.  Without that the topic would hold 51 steps."""
+    topic, on_message, seen = "/follower_1/control_terms", RecorderNode._on_message, {}
+
+    def deaf_from_50(node, t, data):
+        on_message(node, t, data)
+        if t == topic and "node" not in seen and cdr_stamp_ns(data) >= 500_000_000:
+            seen["node"] = node
+            node._subscriptions.remove(node.subs[t])     # the executor forgets it; rcl keeps it
+            node._wake_executor()
+    monkeypatch.setattr(RecorderNode, "_on_message", deaf_from_50)
+    scen, bag_path, m = _record(tmp_path, line_path, duration=3.0)
+    assert "node" in seen
+    assert seen["node"].unannounced.get(topic, 0) > 0
+    bag = read_bag(bag_path)
+    assert bag.complete
+    _, per_step = expected_topics(load_scenario(scen))
+    assert {t: bag.count(t) for t in per_step if bag.count(t) != 300} == {}
 
 
 @pytest.fixture(scope="module")

@@ -24,6 +24,12 @@ Lock-step protocol with the simulator, so that nothing is lost:
     publishers' 1000-sample history: it is never overrun.  A topic that is behind
     and has brought nothing for `stuck_after_s` of the recorder's running time (a
     killed follower's commands) no longer holds the run, and is logged;
+  * a per-step topic that is behind the others and has brought nothing for POLL_AFTER_S
+    is taken from its reader directly, every tick: a message the executor was never
+    told about (a lost new-message event) is recorded, and the recorder says so once
+    (`unannounced`).  This is one of the two causes we could not tell apart when a
+    topic's tail went missing (docs/reliability.md); the other, delivery stopping
+    inside Fast DDS, leaves the reader empty, and the stuck warning then says that;
   * a repeat of the previous message on a topic (the simulator's retry) is dropped,
     so per-step topics hold exactly one message per step;
   * when `/simulator/done` (latched, the step count) arrives it waits until every
@@ -58,6 +64,7 @@ from ..bag.writer import BagWriter
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 MATCH_SETTLE_S = 1.0
+POLL_AFTER_S = 0.25   # a per-step topic silent this long while behind is taken from its reader
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -182,6 +189,7 @@ class RecorderNode(Node):
         self.last_msg_wall = time.monotonic()
         self.progress = StepProgress(sorted(self.per_step), self.stuck_after,
                                      int(1.5 * self.scenario.control_period * 1e9), time.monotonic())
+        self.unannounced: dict[str, int] = {}   # topic -> messages taken by _poll_silent
         self.done_future = Future()
         self.exit_code = 0
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -232,17 +240,43 @@ class RecorderNode(Node):
         self.writer.write(topic, data, t)
         self.last_msg_wall = now
 
+    def _poll_silent(self, now: float) -> None:
+        """Take what waits in the reader of a per-step topic that is behind and silent.
+
+        Every step brings a message on every per-step topic, so one that is behind the
+        front and has brought nothing for POLL_AFTER_S is either late in DDS (nothing to
+        take) or waiting in its reader without the executor having been told."""
+        p = self.progress
+        front = max(p.newest.values())
+        for topic in self.per_step:
+            if p.newest[topic] >= front - p.behind_ns or now - p.heard[topic] < POLL_AFTER_S:
+                continue
+            sub, n = self.subs[topic], 0
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    self._on_message(topic, taken[0])
+                    n += 1
+            if n:
+                if topic not in self.unannounced:
+                    self.get_logger().warning(
+                        f"{topic}: took {n} messages from its reader that had waited {POLL_AFTER_S:g} s without "
+                        "being delivered (a new-message event lost or late); taking them so while it lasts")
+                self.unannounced[topic] = self.unannounced.get(topic, 0) + n
+
     def _on_done(self, m: UInt64) -> None:
         self.done_steps, self.done_wall = int(m.data), time.monotonic()
 
     def _tick(self) -> None:
         now = time.monotonic()
-        progress, left, back = self.progress.tick(now)
+        progress, left, back = self.progress.tick(now)   # first: it discounts a stall of the recorder
         if self.ready:
+            self._poll_silent(now)
             self.progress_pub.publish(UInt64(data=int(progress)))
             if left:
+                matched = ", ".join(f"{t}: {self.subs[t].get_publisher_count()}" for t in left)
                 self.get_logger().warning(f"nothing on {', '.join(left)} for {self.stuck_after:g} s, behind the "
-                                          "others: the simulator is no longer held for it")
+                                          "others, and nothing waiting in its reader: the simulator is no longer "
+                                          f"held for it (matched publishers: {matched})")
             if back:
                 self.get_logger().info(f"{', '.join(back)}: messages again")
         if not self.ready:
@@ -276,6 +310,8 @@ class RecorderNode(Node):
             files = self.writer.files
             where = files[0] if len(files) == 1 else f"{len(files)} files {files[0].name} ... {files[-1].name}"
             self.get_logger().info(f"wrote {n} messages on {len(self.writer.topics)} topics to {where}")
+            if self.unannounced:
+                self.get_logger().warning(f"messages taken from their readers without an event: {self.unannounced}")
             self.done_future.set_result(True)
 
 
