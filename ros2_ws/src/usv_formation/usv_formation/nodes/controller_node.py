@@ -66,6 +66,7 @@ class ControllerNode(Node):
         subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.last_k = -1
+        self._readers: dict[str, int] = {}        # diagnostics topic -> its matched subscriptions
         self._cache: list = []        # (publisher, message) of the last answered step
 
     # --- subclass interface -------------------------------------------------------
@@ -101,13 +102,23 @@ class ControllerNode(Node):
         stamp = self.clock.ns(k)
         out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
                              (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
-        if self.terms_pub.get_subscription_count():       # the terms' dict only when someone reads it
+        if self.readers(self.terms_pub, k):              # the terms' dict only when someone reads it
             t = self.controller.terms
             out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
         for pub, m in out:
             pub.publish(m)
         self._cache, self.last_k = out, k
         self.last_answer_wall = time.monotonic()
+
+    def readers(self, pub, k: int) -> int:
+        """How many subscriptions `pub` (a diagnostics publisher) is matched to; a change is
+        logged, so a recorder lost by this side shows in this node's log (docs/reliability.md)."""
+        n = pub.get_subscription_count()
+        if n != self._readers.get(pub.topic_name, 0):
+            self.get_logger().info(f"step {k}: {pub.topic_name} has {n} subscriber(s), "
+                                   f"{self._readers.get(pub.topic_name, 0)} before")
+            self._readers[pub.topic_name] = n
+        return n
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {}

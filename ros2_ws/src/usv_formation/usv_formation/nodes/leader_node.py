@@ -41,7 +41,7 @@ class LeaderNode(ControllerNode):
         stamp = self.clock.ns(k)
         first = [(self.state_pub, msg.formation_state(stamp, self.vessel.name, ls))]
         self.answer(k, tau, ref, first)
-        if self.pose_pub.get_subscription_count():
+        if self.readers(self.pose_pub, k):
             self.pose_pub.publish(msg.pose(stamp, state[0], state[1], state[2]))
 
 
