@@ -205,8 +205,15 @@ set +e
 wait "$sim_pid"; sim_rc=$?
 if [ -n "$rec_pid" ]; then
   # the recorder finalizes by itself once it holds every step; give it 10 s, then ask it to
+  # (SIGINT: it finalizes within 2 s), and 5 s later kill it: one hung on its way out (in
+  # Fast DDS's shutdown, say) must not hang the run
   for _ in $(seq 1 100); do kill -0 "$rec_pid" 2>/dev/null || break; sleep 0.1; done
   kill -INT "$rec_pid" 2>/dev/null
+  for _ in $(seq 1 50); do kill -0 "$rec_pid" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$rec_pid" 2>/dev/null; then
+    echo "[run] warning: the recorder had not exited 5 s after SIGINT: killed it (a bag it finalized is whole: see 'wrote' in $out/logs/recorder.log)" >&2
+    kill -KILL "$rec_pid" 2>/dev/null
+  fi
   wait "$rec_pid"; rec_rc=$?
   [ "$rec_rc" -eq 0 ] || echo "[run] warning: the recorder exited with $rec_rc (see $out/logs/recorder.log)" >&2
 fi

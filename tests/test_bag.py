@@ -153,6 +153,7 @@ def test_messages_the_executor_is_not_told_of_are_taken_from_the_reader(tmp_path
     scen, bag_path, m = _record(tmp_path, line_path, duration=3.0)
     assert "node" in seen
     assert seen["node"].unannounced.get(topic, 0) > 0
+    assert topic not in seen["node"].events_back        # told apart from events that are only late
     bag = read_bag(bag_path)
     assert bag.complete
     _, per_step = expected_topics(load_scenario(scen))

@@ -230,6 +230,25 @@ def test_rt_priority_says_when_sched_fifo_is_refused(repo, tmp_path):
     assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
 
 
+def test_a_recorder_that_does_not_exit_does_not_hang_the_run(repo, tmp_path, line_path):
+    """The recorder's process finalizes the bag, then lingers and ignores SIGINT (as one
+    hung in Fast DDS's shutdown did once in a full test run): run_scenario.sh kills it
+    5 s after asking it to stop, says so, and exits with the run's status."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    # `nice -n 10 recorder ...` is how the recorder starts: run it, then hang ignoring SIGINT
+    (fake / "nice").write_text("#!/bin/bash\nshift 2\n\"$@\"\ntrap '' INT TERM\nexec sleep 600\n")
+    (fake / "nice").chmod(0o755)
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 3.0\n")
+    r = _run(repo, p, "--out", tmp_path / "out", timeout=120, env={"PATH": f"{fake}:{os.environ['PATH']}"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "the recorder had not exited 5 s after SIGINT: killed it" in r.stderr
+    assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert not _no_orphans() and "sleep 600" not in ps
+
+
 @pytest.mark.parametrize("args, expect", [
     (["--fleet"], "--fleet runs are not recorded"),
     (["--fleet-leader"], "--fleet runs are not recorded"),

@@ -26,10 +26,12 @@ Lock-step protocol with the simulator, so that nothing is lost:
     killed follower's commands) no longer holds the run, and is logged;
   * a per-step topic that is behind the others and has brought nothing for POLL_AFTER_S
     is taken from its reader directly, every tick: a message the executor was never
-    told about (a lost new-message event) is recorded, and the recorder says so once
-    (`unannounced`).  This is one of the two causes we could not tell apart when a
-    topic's tail went missing (docs/reliability.md); the other, delivery stopping
-    inside Fast DDS, leaves the reader empty, and the stuck warning then says that;
+    told about is recorded, and the recorder says so once (`unannounced`).  If the
+    topic's events come back afterwards they were late (seen under SCHED_IDLE after a
+    freeze), else lost; the recorder tells which when it finalizes.  A lost event is one
+    of the two causes we could not tell apart when a topic's tail went missing
+    (docs/reliability.md); the other, delivery stopping inside Fast DDS, leaves the
+    reader empty, and the stuck warning then says that;
   * a repeat of the previous message on a topic (the simulator's retry) is dropped,
     so per-step topics hold exactly one message per step;
   * when `/simulator/done` (latched, the step count) arrives it waits until every
@@ -190,6 +192,7 @@ class RecorderNode(Node):
         self.progress = StepProgress(sorted(self.per_step), self.stuck_after,
                                      int(1.5 * self.scenario.control_period * 1e9), time.monotonic())
         self.unannounced: dict[str, int] = {}   # topic -> messages taken by _poll_silent
+        self.events_back: set[str] = set()      # topics of those whose events came again afterwards
         self.done_future = Future()
         self.exit_code = 0
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -205,7 +208,7 @@ class RecorderNode(Node):
                                                   "reliability": "reliable" if qos.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
                                                   "durability": "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"}])
         self._stamped[topic] = is_stamped(type_name)
-        self.subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic: self._on_message(t, data),
+        self.subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic: self._on_event(t, data),
                                                     qos, raw=True)
 
     def _discover(self) -> None:
@@ -224,6 +227,12 @@ class RecorderNode(Node):
             except Exception as exc:  # a type we cannot import or define: skip it, say so once
                 self.subs[topic] = None
                 self.get_logger().warning(f"not recording {topic} ({types[0]}): {exc}")
+
+    def _on_event(self, topic: str, data: bytes) -> None:
+        """A message the executor was told of."""
+        if topic in self.unannounced:
+            self.events_back.add(topic)
+        self._on_message(topic, data)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if data == self._last.get(topic):
@@ -258,10 +267,11 @@ class RecorderNode(Node):
                     n += 1
             if n:
                 if topic not in self.unannounced:
-                    self.get_logger().warning(
-                        f"{topic}: took {n} messages from its reader that had waited {POLL_AFTER_S:g} s without "
-                        "being delivered (a new-message event lost or late); taking them so while it lasts")
+                    self.get_logger().info(
+                        f"{topic}: took {n} messages straight from its reader, where they had waited "
+                        f"{POLL_AFTER_S:g} s while the other topics went on (a new-message event late or lost)")
                 self.unannounced[topic] = self.unannounced.get(topic, 0) + n
+                self.events_back.discard(topic)
 
     def _on_done(self, m: UInt64) -> None:
         self.done_steps, self.done_wall = int(m.data), time.monotonic()
@@ -310,8 +320,13 @@ class RecorderNode(Node):
             files = self.writer.files
             where = files[0] if len(files) == 1 else f"{len(files)} files {files[0].name} ... {files[-1].name}"
             self.get_logger().info(f"wrote {n} messages on {len(self.writer.topics)} topics to {where}")
-            if self.unannounced:
-                self.get_logger().warning(f"messages taken from their readers without an event: {self.unannounced}")
+            for topic, count in sorted(self.unannounced.items()):
+                if topic in self.events_back:
+                    self.get_logger().info(f"{topic}: {count} messages taken from its reader; its events came "
+                                           "back afterwards: they were late")
+                else:
+                    self.get_logger().warning(f"{topic}: {count} messages taken from its reader, and no event for it "
+                                              "since: its new-message events were lost")
             self.done_future.set_result(True)
 
 
