@@ -237,7 +237,8 @@ def test_a_recorder_that_does_not_exit_does_not_hang_the_run(repo, tmp_path, lin
     fake = tmp_path / "bin"
     fake.mkdir()
     # `nice -n 10 recorder ...` is how the recorder starts: run it, then hang ignoring SIGINT
-    (fake / "nice").write_text("#!/bin/bash\nshift 2\n\"$@\"\ntrap '' INT TERM\nexec sleep 600\n")
+    linger = f"usv-lingering-recorder-{os.getpid()}"     # its name in ps
+    (fake / "nice").write_text(f"#!/bin/bash\nshift 2\n\"$@\"\ntrap '' INT TERM\nexec -a {linger} sleep 600\n")
     (fake / "nice").chmod(0o755)
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 3.0\n")
@@ -246,7 +247,7 @@ def test_a_recorder_that_does_not_exit_does_not_hang_the_run(repo, tmp_path, lin
     assert "the recorder had not exited 5 s after SIGINT: killed it" in r.stderr
     assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    assert not _no_orphans() and "sleep 600" not in ps
+    assert not _no_orphans() and linger not in ps
 
 
 @pytest.mark.parametrize("args, expect", [
