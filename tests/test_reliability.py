@@ -1,7 +1,9 @@
 """Failing safely: non-finite commands, divergence, parameter refusal, intruding publishers."""
 import json
 import math
+import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -94,6 +96,38 @@ def test_unknown_parameter_is_an_error(circle_path):
                                                   Parameter("vessel", value="follower_1")])
         finally:
             rclpy.try_shutdown(context=ctx)
+
+
+STUCK_NODE = """
+import sys, time
+from rclpy.node import Node
+from rclpy.task import Future
+import usv_sim.nodes.common as common
+common.SHUTDOWN_TIMEOUT_S = 1.0
+
+class DoneAtOnce(Node):
+    def __init__(self):
+        super().__init__("done_at_once")
+        self.done_future, self.exit_code = Future(), 0
+        self.done_future.set_result(True)
+
+class HangsInDestroy(DoneAtOnce):
+    def destroy_node(self):
+        time.sleep(600)                       # as Fast DDS's shutdown once did
+
+sys.exit(common.run_node(HangsInDestroy if sys.argv[1] == "hang" else DoneAtOnce, ["node"]))
+"""
+
+
+@pytest.mark.parametrize("kind, code", [("hang", 1), ("clean", 0)])
+def test_a_node_hung_in_shutdown_exits_with_its_traceback(kind, code):
+    """A node whose shutdown hangs exits 1 after SHUTDOWN_TIMEOUT_S, with the traceback of
+    where it hung on stderr, instead of hanging its run; a clean one exits 0 as before."""
+    with private_domain() as domain:
+        r = subprocess.run([sys.executable, "-c", STUCK_NODE, kind], capture_output=True, text=True, timeout=60,
+                           env=dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    assert r.returncode == code, r.stderr[-2000:]
+    assert ("Timeout" in r.stderr and "in destroy_node" in r.stderr) == (kind == "hang"), r.stderr[-2000:]
 
 
 def test_second_publisher_on_cmd_wrench_is_reported(tmp_path, line_path):

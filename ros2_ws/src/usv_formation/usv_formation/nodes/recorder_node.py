@@ -58,8 +58,8 @@ from std_msgs.msg import Bool, UInt64
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.nodes.messages import TRUTH_TOPIC
-from usv_sim.nodes.common import (DeclaredParameters, NodeSetupError, make_executor, pop_executor_arg, sched_policy,
-                                  spin_until_done)
+from usv_sim.nodes.common import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
+                                  sched_policy, spin_until_done)
 
 from ..bag.definitions import msg_text, normalize
 from ..bag.writer import BagWriter
@@ -348,9 +348,11 @@ def main(argv=None) -> int:
         return 2
     finally:
         if node is not None:
-            node.finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
+            node.finish()               # the bag is whole before any wait below
+        with bounded_shutdown():
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

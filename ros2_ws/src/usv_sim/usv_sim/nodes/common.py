@@ -1,6 +1,8 @@
 """Helpers every node of the system shares: declared parameters with ranges, QoS, main()."""
 from __future__ import annotations
 
+import contextlib
+import faulthandler
 import os
 import sys
 import traceback
@@ -139,6 +141,23 @@ def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, lis
     return pop_option(argv, "--executor", default)
 
 
+SHUTDOWN_TIMEOUT_S = 10.0
+
+
+@contextlib.contextmanager
+def bounded_shutdown(timeout_s: float | None = None):
+    """Destroy nodes and shut rclpy down inside this: if that takes longer than timeout_s
+    (SHUTDOWN_TIMEOUT_S), the process prints every thread's traceback on stderr and exits
+    with code 1.  Fast DDS has been seen to hang there (docs/reliability.md), and a node
+    that never exits would hang its run.  faulthandler's watchdog is a C thread, so it
+    fires even if the hang holds the GIL."""
+    faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT_S if timeout_s is None else timeout_s, exit=True)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
 def run_node(make_node, argv=None) -> int:
     """Jazzy entry point around a node factory (one node, or a list on one executor).
 
@@ -176,7 +195,8 @@ def run_node(make_node, argv=None) -> int:
             sys.stderr.flush()
             code = 1
     finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with bounded_shutdown():
+            for node in nodes:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code
