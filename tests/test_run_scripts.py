@@ -3,6 +3,7 @@ import json
 import os
 import struct
 import subprocess
+import time
 
 import pytest
 
@@ -248,6 +249,21 @@ def test_a_recorder_that_does_not_exit_does_not_hang_the_run(repo, tmp_path, lin
     assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert not _no_orphans() and linger not in ps
+
+
+def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path):
+    """bench.py's runs have a wall-time bound: a run_scenario.sh that never ends (nodes
+    stuck in Fast DDS, docs/reliability.md) is interrupted and named in the error."""
+    from usv_formation.bench import multiprocess_rtf
+    fake = tmp_path / "repo" / "scripts"
+    fake.mkdir(parents=True)
+    (fake / "run_scenario.sh").write_text("#!/bin/bash\ntrap 'echo interrupted; kill $!; exit 130' INT\nsleep 600 & wait\n")
+    (fake / "run_scenario.sh").chmod(0o755)
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match=r"still running after 2 s: stopped"):
+        multiprocess_rtf(tmp_path / "repo", tmp_path / "case.yaml", tmp_path, timeout_s=2.0)
+    assert time.monotonic() - t0 < 30
+    assert "interrupted" in (tmp_path / "mp_case_events" / "run.log").read_text()
 
 
 @pytest.mark.parametrize("args, expect", [

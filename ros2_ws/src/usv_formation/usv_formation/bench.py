@@ -42,6 +42,7 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -113,9 +114,13 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
+RUN_TIMEOUT_S = 1800.0   # one run_scenario.sh run longer than this is stuck (the slowest takes a few minutes)
+
+
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
-                     cpus: str = "", low_latency: bool = False, rt_priority: int = 0) -> float:
+                     cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
+                     timeout_s: float | None = None) -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
@@ -133,7 +138,18 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[int]] = {}
+    deadline = time.monotonic() + (RUN_TIMEOUT_S if timeout_s is None else timeout_s)
     while proc.poll() is None:
+        if time.monotonic() > deadline:       # stuck (docs/reliability.md): stop it as Ctrl-C would
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            log.close()
+            raise RuntimeError(f"run_scenario.sh {scenario_path} still running after "
+                               f"{RUN_TIMEOUT_S if timeout_s is None else timeout_s:g} s: stopped; logs in {out}")
         time.sleep(0.5)
         if rss is not None and (out / "logs" / "simulator.log").exists():
             for name, pid in node_pids(scenario_path).items():
