@@ -135,17 +135,19 @@ bin_recorder="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/recorder"
 bin_fleet="$ROOT/ros2_ws/install/usv_formation/lib/usv_formation/fleet"
 pids=() names=()
 interrupted=false
-cleanup() {
-  local pid
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  for _ in $(seq 1 50); do
+stop_within() {  # stop_within SECONDS PID...: SIGINT, then SIGKILL what still runs after SECONDS (returns 1 then)
+  local secs="$1" pid; shift
+  for pid in "$@"; do kill -INT "$pid" 2>/dev/null || true; done
+  for _ in $(seq 1 $((secs * 10))); do
     local alive=0
-    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    for pid in "$@"; do kill -0 "$pid" 2>/dev/null && alive=1; done
     [ "$alive" = 0 ] && return 0
     sleep 0.1
   done
-  for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+  for pid in "$@"; do kill -KILL "$pid" 2>/dev/null || true; done
+  return 1
 }
+cleanup() { stop_within 5 "${pids[@]}" || true; }
 on_signal() { interrupted=true; echo "[run] interrupted: stopping every node" >&2; cleanup; exit 130; }
 trap on_signal INT TERM
 trap cleanup EXIT
@@ -208,12 +210,8 @@ if [ -n "$rec_pid" ]; then
   # (SIGINT: it finalizes within 2 s), and 5 s later kill it: one hung on its way out (in
   # Fast DDS's shutdown, say) must not hang the run
   for _ in $(seq 1 100); do kill -0 "$rec_pid" 2>/dev/null || break; sleep 0.1; done
-  kill -INT "$rec_pid" 2>/dev/null
-  for _ in $(seq 1 50); do kill -0 "$rec_pid" 2>/dev/null || break; sleep 0.1; done
-  if kill -0 "$rec_pid" 2>/dev/null; then
-    echo "[run] warning: the recorder had not exited 5 s after SIGINT: killed it (a bag it finalized is whole: see 'wrote' in $out/logs/recorder.log)" >&2
-    kill -KILL "$rec_pid" 2>/dev/null
-  fi
+  stop_within 5 "$rec_pid" \
+    || echo "[run] warning: the recorder had not exited 5 s after SIGINT: killed it (a bag it finalized is whole: see 'wrote' in $out/logs/recorder.log)" >&2
   wait "$rec_pid"; rec_rc=$?
   [ "$rec_rc" -eq 0 ] || echo "[run] warning: the recorder exited with $rec_rc (see $out/logs/recorder.log)" >&2
 fi

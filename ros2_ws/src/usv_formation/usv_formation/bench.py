@@ -138,7 +138,8 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
     samples: dict[str, list[int]] = {}
-    deadline = time.monotonic() + (RUN_TIMEOUT_S if timeout_s is None else timeout_s)
+    limit_s = RUN_TIMEOUT_S if timeout_s is None else timeout_s
+    deadline = time.monotonic() + limit_s
     while proc.poll() is None:
         if time.monotonic() > deadline:       # stuck (docs/reliability.md): stop it as Ctrl-C would
             proc.send_signal(signal.SIGINT)
@@ -148,8 +149,8 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
                 proc.kill()
                 proc.wait()
             log.close()
-            raise RuntimeError(f"run_scenario.sh {scenario_path} still running after "
-                               f"{RUN_TIMEOUT_S if timeout_s is None else timeout_s:g} s: stopped; logs in {out}")
+            raise RuntimeError(f"run_scenario.sh {scenario_path} still running after {limit_s:g} s: "
+                               f"stopped; logs in {out}")
         time.sleep(0.5)
         if rss is not None and (out / "logs" / "simulator.log").exists():
             for name, pid in node_pids(scenario_path).items():

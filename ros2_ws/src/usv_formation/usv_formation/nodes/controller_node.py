@@ -66,7 +66,7 @@ class ControllerNode(Node):
         subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.last_k = -1
-        self._readers: dict[str, int] = {}        # diagnostics topic -> its matched subscriptions
+        self._readers: dict = {}                  # diagnostics publisher -> its matched subscriptions
         self._cache: list = []        # (publisher, message) of the last answered step
 
     # --- subclass interface -------------------------------------------------------
@@ -113,11 +113,10 @@ class ControllerNode(Node):
     def readers(self, pub, k: int) -> int:
         """How many subscriptions `pub` (a diagnostics publisher) is matched to; a change is
         logged, so a recorder lost by this side shows in this node's log (docs/reliability.md)."""
-        n = pub.get_subscription_count()
-        if n != self._readers.get(pub.topic_name, 0):
-            self.get_logger().info(f"step {k}: {pub.topic_name} has {n} subscriber(s), "
-                                   f"{self._readers.get(pub.topic_name, 0)} before")
-            self._readers[pub.topic_name] = n
+        n, before = pub.get_subscription_count(), self._readers.get(pub, 0)
+        if n != before:
+            self.get_logger().info(f"step {k}: {pub.topic_name} has {n} subscriber(s), {before} before")
+            self._readers[pub] = n
         return n
 
     def _on_set_parameters(self, params) -> SetParametersResult:

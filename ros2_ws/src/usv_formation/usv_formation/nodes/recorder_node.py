@@ -134,15 +134,18 @@ class StepProgress:
             self.newest[topic] = stamp_ns
         self.heard[topic] = now
 
+    def silent(self, now: float, after_s: float) -> set[str]:
+        """The topics behind the front that have brought nothing for after_s."""
+        front = max(self.newest.values())
+        return {t for t, s in self.newest.items() if s < front - self.behind_ns and now - self.heard[t] > after_s}
+
     def tick(self, now: float) -> tuple[int, list[str], list[str]]:
         """(progress [ns], topics newly left out, topics back in)."""
         gap, self._last_tick = now - self._last_tick, now
         if gap > self.STALL_S:
             for t in self.heard:
                 self.heard[t] += gap
-        front = max(self.newest.values())
-        stuck = {t for t, s in self.newest.items()
-                 if s < front - self.behind_ns and now - self.heard[t] > self.stuck_after}
+        stuck = self.silent(now, self.stuck_after)
         left, back = sorted(stuck - self.stuck), sorted(self.stuck - stuck)
         self.stuck = stuck
         return min(s for t, s in self.newest.items() if t not in stuck), left, back
@@ -255,11 +258,7 @@ class RecorderNode(Node):
         Every step brings a message on every per-step topic, so one that is behind the
         front and has brought nothing for POLL_AFTER_S is either late in DDS (nothing to
         take) or waiting in its reader without the executor having been told."""
-        p = self.progress
-        front = max(p.newest.values())
-        for topic in self.per_step:
-            if p.newest[topic] >= front - p.behind_ns or now - p.heard[topic] < POLL_AFTER_S:
-                continue
+        for topic in sorted(self.progress.silent(now, POLL_AFTER_S)):
             sub, n = self.subs[topic], 0
             with sub.handle:
                 while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:

@@ -145,13 +145,13 @@ SHUTDOWN_TIMEOUT_S = 10.0
 
 
 @contextlib.contextmanager
-def bounded_shutdown(timeout_s: float | None = None):
-    """Destroy nodes and shut rclpy down inside this: if that takes longer than timeout_s
-    (SHUTDOWN_TIMEOUT_S), the process prints every thread's traceback on stderr and exits
+def bounded_shutdown():
+    """Destroy nodes and shut rclpy down inside this: if that takes longer than
+    SHUTDOWN_TIMEOUT_S, the process prints every thread's traceback on stderr and exits
     with code 1.  Fast DDS has been seen to hang there (docs/reliability.md), and a node
     that never exits would hang its run.  faulthandler's watchdog is a C thread, so it
     fires even if the hang holds the GIL."""
-    faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT_S if timeout_s is None else timeout_s, exit=True)
+    faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT_S, exit=True)
     try:
         yield
     finally:
