@@ -93,6 +93,7 @@ step_timeout=$(as_double --step-timeout "$step_timeout") || exit 2
 startup_timeout=$(as_double --startup-timeout "$startup_timeout") || exit 2
 split=$(as_double --split-bag "$split") || exit 2
 source "$HERE/env.sh"
+source "$HERE/domain.sh"
 unset USV_PARENT_PID            # set below, for the nodes this script starts (not for --in-process)
 scenario="$(realpath -m "$scenario")"
 info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
@@ -107,16 +108,7 @@ mkdir -p "$out/logs" || { echo "error: --out $out: cannot create folder" >&2; ex
 out="$(realpath "$out")"
 rm -f "$out/metrics.json"
 
-# A free domain id: the first of 1..100 whose lock we can take (released when we exit).
-if [ -z "${ROS_DOMAIN_ID:-}" ]; then
-  lockdir="${TMPDIR:-/tmp}/usv_formation_domains"; mkdir -p "$lockdir"
-  for id in $(seq 1 100); do
-    exec {lockfd}>"$lockdir/$id.lock"
-    if flock -n "$lockfd"; then export ROS_DOMAIN_ID=$id; break; fi
-    exec {lockfd}>&-
-  done
-  [ -n "${ROS_DOMAIN_ID:-}" ] || { echo "error: no free ROS_DOMAIN_ID in 1..100" >&2; exit 1; }
-fi
+[ -n "${ROS_DOMAIN_ID:-}" ] || take_free_domain || exit 1
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
 if $inprocess; then

@@ -332,6 +332,40 @@ def test_a_process_that_ignores_sigterm_is_killed_after_its_script(repo, tmp_pat
     assert set(tmp.glob("usv_run_pids.*")) <= pidfiles        # the reaper went through its list and ended
 
 
+def _take_domains(repo, tmp_path, n=1, hold=()):
+    """scripts/domain.sh in n shells in a row, while this test holds the ids in `hold`:
+    each shell's (stdout: the id it took, stderr, return code)."""
+    import fcntl
+    lockdir = tmp_path / "usv_formation_domains"
+    lockdir.mkdir(exist_ok=True)
+    held = [open(lockdir / f"{i}.lock", "w") for i in hold]
+    for f in held:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    try:
+        runs = [subprocess.run(["bash", "-c", f"set -euo pipefail; source {repo}/scripts/domain.sh; "
+                                "take_free_domain; echo $ROS_DOMAIN_ID"], env=dict(os.environ, TMPDIR=str(tmp_path)),
+                               capture_output=True, text=True, timeout=30) for _ in range(n)]
+    finally:
+        for f in held:
+            f.close()
+    return [(r.stdout.strip(), r.stderr.strip(), r.returncode) for r in runs]
+
+
+def test_runs_take_domain_ids_in_turn(repo, tmp_path):
+    """run_scenario.sh without ROS_DOMAIN_ID: each run takes the first free id of 1..100
+    after the one the run before took, so consecutive runs do not share a domain."""
+    ids = lambda *a, **k: [out for out, _, _ in _take_domains(repo, tmp_path, *a, **k)]  # noqa: E731
+    assert ids(3) == ["1", "2", "3"]
+    assert ids(1, hold=(4, 5)) == ["6"]                   # held by other runs: skipped
+    (tmp_path / "usv_formation_domains" / "last").write_text("99\n")
+    assert ids(3) == ["100", "1", "2"]                    # wraps after 100
+    for junk in ("08", "abc", "101", ""):
+        (tmp_path / "usv_formation_domains" / "last").write_text(junk)
+        assert ids(1) == ["1"], junk
+    [(out, err, rc)] = _take_domains(repo, tmp_path, 1, hold=range(1, 101))
+    assert rc == 1 and out == "" and err.startswith("error: no free ROS_DOMAIN_ID in 1..100")
+
+
 def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path):
     """bench.py's runs have a wall-time bound: a run_scenario.sh that never ends (nodes
     stuck in Fast DDS, docs/reliability.md) is interrupted and named in the error."""
@@ -345,6 +379,46 @@ def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path):
         multiprocess_rtf(tmp_path / "repo", tmp_path / "case.yaml", tmp_path, timeout_s=2.0)
     assert time.monotonic() - t0 < 30
     assert "interrupted" in (tmp_path / "mp_case_events" / "run.log").read_text()
+
+
+FLAKY_RUN = """#!/bin/bash
+# a run_scenario.sh that fails the first N times it is called, then reports 5x
+while [ $# -gt 0 ]; do [ "$1" = --out ] && out="$2"; shift; done
+calls=$(( $(cat "$out.calls" 2>/dev/null || echo 0) + 1 )); echo $calls > "$out.calls"
+[ $calls -gt {fails} ] || {{ echo "node failed (call $calls)"; exit 1; }}
+echo '{{"real_time_factor": 5.0}}' > "$out/run_info.json"
+"""
+
+
+@pytest.mark.parametrize("fails, value, lost", [(0, 5.0, []), (1, 5.0, []), (2, None, ["k"])])
+def test_bench_runs_a_failed_measurement_once_more_then_goes_on(tmp_path, fails, value, lost):
+    """bench.py: a run that fails is run again (RETRIES); one that fails every time gives
+    None, its key in `lost` and every attempt's error, instead of ending the bench."""
+    from usv_formation.bench import RETRIES, Attempts, multiprocess_rtf
+    assert RETRIES == 1
+    fake = tmp_path / "repo" / "scripts"
+    fake.mkdir(parents=True)
+    (fake / "run_scenario.sh").write_text(FLAKY_RUN.format(fails=fails))
+    (fake / "run_scenario.sh").chmod(0o755)
+    attempts = Attempts()
+    assert attempts("k", multiprocess_rtf, tmp_path / "repo", tmp_path / "case.yaml", tmp_path) == value
+    assert attempts.lost == lost
+    assert [(f["key"], f["attempt"]) for f in attempts.failures] == [("k", i + 1) for i in range(min(fails, 2))]
+    assert all("node failed" in f["error"] for f in attempts.failures)
+
+
+def test_bench_report_prints_failed_measurements_and_names_them():
+    """A bench whose every run failed still prints its whole table, 'failed' in each cell."""
+    from collections import defaultdict
+    from usv_formation.bench import report
+    res = defaultdict(lambda: None, montecarlo_run_duration_s=200.0, failed_keys=["followers_50_rtf"],
+                      failed_attempts=[{"key": "followers_50_rtf", "attempt": 1, "error": "stuck"},
+                                       {"key": "followers_50_rtf", "attempt": 2, "error": "stuck"},
+                                       {"key": "followers_2_rtf", "attempt": 1, "error": "stuck"}])
+    text = report(res, 60.0)
+    assert "headless core, C kernels" in text and "recorder_overhead_pct failed" in text
+    assert "failed every attempt, no value: followers_50_rtf" in text
+    assert "failed, then measured on the next attempt: followers_2_rtf" in text
 
 
 @pytest.mark.parametrize("args, expect", [

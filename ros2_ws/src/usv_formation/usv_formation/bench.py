@@ -39,6 +39,11 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
+
+A run that fails, or is stopped after RUN_TIMEOUT_S (a node hung inside Fast DDS,
+docs/reliability.md), is run once more (RETRIES); if that fails too, its key is null
+(printed "failed") and the bench goes on. Every failed attempt is listed under
+`failed_attempts` with its error. Exit 0 if every measurement has a value, else 1.
 """
 from __future__ import annotations
 
@@ -104,8 +109,11 @@ def headless_rtf(scenario_path: Path, kernels: str = "auto") -> float:
         return median(rtfs)
 
 
-def median(xs: list[float]) -> float:
-    xs = sorted(xs)
+def median(xs: list[float | None]) -> float | None:
+    """The median of the values that are not None (failed runs); None if there are none."""
+    xs = sorted(x for x in xs if x is not None)
+    if not xs:
+        return None
     return xs[len(xs) // 2] if len(xs) % 2 else 0.5 * (xs[len(xs) // 2 - 1] + xs[len(xs) // 2])
 
 
@@ -118,7 +126,35 @@ def inprocess_rtf(scenario_path: Path, tmp: Path, domain: int, executor="events"
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
-RUN_TIMEOUT_S = 1800.0   # one run_scenario.sh run longer than this is stuck (the slowest takes a few minutes)
+RUN_TIMEOUT_S = 900.0   # one run_scenario.sh run longer than this is stuck (the slowest takes about 4 minutes)
+RETRIES = 1             # a measurement that fails is run this many times more before it counts as failed
+
+
+class Attempts:
+    """Runs one measurement, again if it fails, and keeps every failure.
+
+    A failure is a RuntimeError from a runner: a node that exited early, or a run stopped
+    after RUN_TIMEOUT_S. The start-up hang in Fast DDS's shared-memory transport
+    (docs/reliability.md) is rare and independent from run to run, so a second attempt
+    usually gives the number; a bench of half an hour should not lose all of it to one
+    run. A measurement that fails every time is None."""
+
+    def __init__(self):
+        self.failures: list[dict] = []      # {"key", "attempt", "error"} for every failed attempt
+        self.lost: list[str] = []           # keys with no value
+
+    def __call__(self, key: str, fn, *args, **kwargs):
+        for attempt in range(1, RETRIES + 2):
+            try:
+                return fn(*args, **kwargs)
+            except RuntimeError as exc:
+                self.failures.append({"key": key, "attempt": attempt, "error": str(exc)[-2000:]})
+                again = "running it again" if attempt <= RETRIES else "no value"
+                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                print(f"  {key}: attempt {attempt} failed ({first}): {again}", file=sys.stderr, flush=True)
+        self.lost.append(key)
+        return None
+
 
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
@@ -170,15 +206,17 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
-def overhead_pairs(repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
-    """PAIRS alternating recorded and unrecorded runs: their RTFs, medians and the overhead [%]."""
+def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
+    """PAIRS alternating recorded and unrecorded runs: their RTFs, medians (of the runs
+    that did not fail) and the overhead [%]."""
     recs, norecs = [], []
     for i in range(PAIRS):
-        recs.append(multiprocess_rtf(repo, scenario_path, tmp, record=True, tag=f"_{tag}rec{i}", **how))
-        norecs.append(multiprocess_rtf(repo, scenario_path, tmp, record=False, tag=f"_{tag}norec{i}", **how))
+        for runs, record, label in ((recs, True, "rec"), (norecs, False, "norec")):
+            runs.append(attempts(f"recorder_overhead{tag and '_' + tag}_{label}{i}", multiprocess_rtf, repo,
+                                 scenario_path, tmp, record=record, tag=f"_{tag}{label}{i}", **how))
     rec, norec = median(recs), median(norecs)
     return {"recorded_runs": recs, "unrecorded_runs": norecs, "recorded": rec, "unrecorded": norec,
-            "overhead_pct": 100.0 * (norec - rec) / norec}
+            "overhead_pct": None if rec is None or norec is None else 100.0 * (norec - rec) / norec}
 
 
 def fifo_unavailable(priority: int) -> str:
@@ -213,35 +251,42 @@ DURATIONS = (20.0, 60.0, 180.0)     # simulated seconds of the duration runs (--
 DURATIONS_QUICK = (5.0, 10.0, 20.0)
 
 
-def duration_costs(repo: Path, tmp: Path, durations=DURATIONS) -> dict:
+def duration_costs(repo: Path, tmp: Path, durations=DURATIONS, attempts: Attempts | None = None) -> dict:
     """How cost grows with a run's duration, case 2: per duration D [s], the headless run's
     wall milliseconds per simulated second (median of HEADLESS_RUNS), and for the
     multi-process run, recorded and not, its real-time factor while stepping and the
     script's whole wall time, start-up and shut-down included (`*_fixed_s`: the whole
-    time less the stepping, D over the real-time factor)."""
+    time less the stepping, D over the real-time factor). A run that fails every attempt
+    gives None for its three values."""
+    attempts = attempts or Attempts()
+
+    def timed(**kw) -> tuple[float, float]:
+        t0 = time.monotonic()
+        rtf = multiprocess_rtf(repo, **kw)
+        return rtf, time.monotonic() - t0
+
     out = {}
     for d in durations:
         short = _short(repo, "straight_triangle", d, tmp)
         row = {"headless_ms_per_sim_s": 1000.0 / headless_rtf(short, "on")}
         for label, record in (("unrecorded", False), ("recorded", True)):
-            t0 = time.monotonic()
-            row[f"{label}_rtf"] = multiprocess_rtf(repo, short, tmp, record=record, tag=f"_d{d:g}{label}")
-            row[f"{label}_total_wall_s"] = time.monotonic() - t0
-            row[f"{label}_fixed_s"] = row[f"{label}_total_wall_s"] - d / row[f"{label}_rtf"]   # start-up, shut-down
+            got = attempts(f"duration_costs_{d:g}_{label}", timed, scenario_path=short, tmp=tmp, record=record,
+                           tag=f"_d{d:g}{label}")
+            rtf, wall = got if got else (None, None)
+            row[f"{label}_rtf"], row[f"{label}_total_wall_s"] = rtf, wall
+            row[f"{label}_fixed_s"] = None if got is None else wall - d / rtf   # start-up and shut-down
         out[f"{d:g}"] = row
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
-    ap.add_argument("--json", default=None, help="also write the results to this JSON file")
-    ap.add_argument("--repo", default=".", help="repository root")
-    args = ap.parse_args(argv)
-    repo = Path(args.repo).resolve()
-    duration = 20.0 if args.quick else 60.0
-    domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
-    res: dict[str, float] = {}
+def slowest(res: dict, key: str) -> float | None:
+    """The headline: the slower of the two paper cases, None if either failed."""
+    vals = [res.get(f"{key}_{c}") for c in CASES]
+    return None if None in vals else min(vals)
+
+
+def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Attempts) -> dict:
+    res: dict = {}
     with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
         tmp = Path(d)
         for case in CASES:
@@ -251,9 +296,11 @@ def main(argv: list[str] | None = None) -> int:
             res[f"headless_python_rtf_{case}"] = headless_rtf(short, "off")
             for ex in ("events", "single"):
                 print(f"  {case}: in-process ({ex}) ...", file=sys.stderr, flush=True)
-                res[f"lockstep_inprocess_{ex}_rtf_{case}"] = inprocess_rtf(short, tmp, domain, ex)
+                key = f"lockstep_inprocess_{ex}_rtf_{case}"
+                res[key] = attempts(key, inprocess_rtf, short, tmp, domain, ex)
                 print(f"  {case}: multi-process ({ex}) ...", file=sys.stderr, flush=True)
-                res[f"lockstep_multiprocess_{ex}_rtf_{case}"] = multiprocess_rtf(repo, short, tmp, ex)
+                key = f"lockstep_multiprocess_{ex}_rtf_{case}"
+                res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, ex)
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -272,14 +319,14 @@ def main(argv: list[str] | None = None) -> int:
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
         short = _short(repo, "straight_triangle", duration, tmp)
-        pairs = overhead_pairs(repo, short, tmp)
+        pairs = overhead_pairs(attempts, repo, short, tmp)
         res["lockstep_multiprocess_recorded_rtf"] = pairs["recorded"]
         res["lockstep_multiprocess_unrecorded_rtf"] = pairs["unrecorded"]
         res["lockstep_multiprocess_recorded_runs"] = pairs["recorded_runs"]
         res["lockstep_multiprocess_unrecorded_runs"] = pairs["unrecorded_runs"]
         res["recorder_overhead_pct"] = pairs["overhead_pct"]
-        res["lockstep_multiprocess_fleet_rtf"] = multiprocess_rtf(repo, short, tmp, record=False, tag="_fleet",
-                                                                  fleet=True)
+        res["lockstep_multiprocess_fleet_rtf"] = attempts("lockstep_multiprocess_fleet_rtf", multiprocess_rtf, repo,
+                                                          short, tmp, record=False, tag="_fleet", fleet=True)
         variants = {"lockstep_fleet_leader_rtf": dict(fleet="leader"),           # not recorded unless said
                     "lockstep_multiprocess_unrecorded_pinned_rtf": dict(cpus="0"),
                     "lockstep_fleet_leader_pinned_rtf": dict(fleet="leader", cpus="0")}
@@ -294,15 +341,17 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {case}: " + ", ".join(flags) + " ...", file=sys.stderr, flush=True)
             short = _short(repo, case, duration, tmp)
             for key, how in variants.items():
-                res[f"{key}_{case}"] = multiprocess_rtf(repo, short, tmp, tag=f"_{key}", **{"record": False, **how})
+                res[f"{key}_{case}"] = attempts(f"{key}_{case}", multiprocess_rtf, repo, short, tmp, tag=f"_{key}",
+                                                **{"record": False, **how})
         for key in variants:
-            res[key] = min(res[f"{key}_{c}"] for c in CASES)
+            res[key] = slowest(res, key)
         for tier, (how, flags, _) in TIERS.items():
             res[f"recorder_overhead_{tier}_pct"] = None
             if why_not[tier]:
                 continue
             print(f"  recorder overhead with {flags} ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
-            pairs = overhead_pairs(repo, _short(repo, "straight_triangle", duration, tmp), tmp, tag=tier, **how)
+            pairs = overhead_pairs(attempts, repo, _short(repo, "straight_triangle", duration, tmp), tmp, tag=tier,
+                                   **how)
             res[f"lockstep_multiprocess_{tier}_recorded_runs"] = pairs["recorded_runs"]
             res[f"lockstep_multiprocess_{tier}_unrecorded_runs"] = pairs["unrecorded_runs"]
             res[f"recorder_overhead_{tier}_pct"] = pairs["overhead_pct"]
@@ -312,25 +361,38 @@ def main(argv: list[str] | None = None) -> int:
             for way, label, flags in WAYS:
                 print(f"  {n} followers, {label} ({dur:g} s) ...", file=sys.stderr, flush=True)
                 rss: dict = {}
-                res[f"followers_{n}{way}_rtf"] = multiprocess_rtf(repo, scen, tmp, record=False, rss=rss,
-                                                                  tag=f"_f{n}{way}", **flags)
+                key = f"followers_{n}{way}_rtf"
+                res[key] = attempts(key, multiprocess_rtf, repo, scen, tmp, record=False, rss=rss,
+                                    tag=f"_f{n}{way}", **flags)
                 per_follower = [v for k, v in rss.items() if k.startswith("follower_")]
                 res[f"followers_{n}{way}_rss_mb"] = {
                     "simulator": rss.get("simulator"), "leader": rss.get("leader"),
                     "followers": rss.get("followers"), "fleet": rss.get("fleet"),
                     "follower_mean": sum(per_follower) / len(per_follower) if per_follower else None}
         print("  cost with duration ...", file=sys.stderr, flush=True)
-        res["duration_costs"] = duration_costs(repo, tmp, DURATIONS_QUICK if args.quick else DURATIONS)
-        mc_dur = duration if args.quick else 200.0
+        res["duration_costs"] = duration_costs(repo, tmp, DURATIONS_QUICK if quick else DURATIONS, attempts)
+        mc_dur = duration if quick else 200.0
         print(f"  Monte Carlo, 1000 runs of {mc_dur:g} s ...", file=sys.stderr, flush=True)
-        res["montecarlo_1000_runs_s"] = montecarlo_seconds(repo, 1000, mc_dur, tmp)
+        res["montecarlo_1000_runs_s"] = attempts("montecarlo_1000_runs_s", montecarlo_seconds, repo, 1000, mc_dur, tmp)
         res["montecarlo_run_duration_s"] = mc_dur
-    res["headless_rtf"] = min(res[f"headless_rtf_{c}"] for c in CASES)
-    res["lockstep_inprocess_rtf"] = min(res[f"lockstep_inprocess_events_rtf_{c}"] for c in CASES)
-    res["lockstep_multiprocess_rtf"] = min(res[f"lockstep_multiprocess_events_rtf_{c}"] for c in CASES)
-    print(f"\nreal-time factors ({duration:g} s of simulated time per run, 100 Hz control, 3 USVs, "
-          f"{os.cpu_count()} cores)")
-    print(f"{'runner':<46}{'circle_parallel':>17}{'straight_triangle':>19}")
+    res["headless_rtf"] = slowest(res, "headless_rtf")
+    res["lockstep_inprocess_rtf"] = slowest(res, "lockstep_inprocess_events_rtf")
+    res["lockstep_multiprocess_rtf"] = slowest(res, "lockstep_multiprocess_events_rtf")
+    res["failed_attempts"] = attempts.failures
+    res["failed_keys"] = attempts.lost
+    return res
+
+
+def num(v: float | None, spec: str = ".1f", unit: str = "x") -> str:
+    """A measured value as text, 'failed' for a measurement that has none."""
+    return "failed" if v is None else f"{v:{spec}}{unit}"
+
+
+def report(res: dict, duration: float) -> str:
+    """The bench's table and summary lines (res: measure()'s result, or its JSON)."""
+    lines = [f"real-time factors ({duration:g} s of simulated time per run, 100 Hz control, 3 USVs, "
+             f"{os.cpu_count()} cores)",
+             f"{'runner':<46}{'circle_parallel':>17}{'straight_triangle':>19}"]
     rows = [("headless core, C kernels", "headless_rtf_{}"),
             ("headless core, Python reference", "headless_python_rtf_{}"),
             ("ROS lock-step, in-process, EventsExecutor", "lockstep_inprocess_events_rtf_{}"),
@@ -338,60 +400,80 @@ def main(argv: list[str] | None = None) -> int:
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
     for label, key in rows:
-        print(f"{label:<46}" + "".join(f"{res[key.format(c)]:>16.1f}x" + (" " if i == 0 else "")
-                                       for i, c in enumerate(CASES)))
-    print(f"\nheadline: headless_rtf {res['headless_rtf']:.1f}, lockstep_inprocess_rtf "
-          f"{res['lockstep_inprocess_rtf']:.1f}, lockstep_multiprocess_rtf {res['lockstep_multiprocess_rtf']:.1f}")
-    print(f"\nceiling, the same graph's messages with empty callbacks: {res['lockstep_ceiling_rtf']:.1f}x "
-          f"({res['lockstep_ceiling_ms_per_step']:.2f} ms per step); with message objects "
-          f"{res['lockstep_ceiling_typed_rtf']:.1f}x ({res['lockstep_ceiling_typed_ms_per_step']:.2f} ms per step)")
-    print(f"\nrecording (medians of {PAIRS} pairs): {res['lockstep_multiprocess_recorded_rtf']:.1f}x recorded, "
-          f"{res['lockstep_multiprocess_unrecorded_rtf']:.1f}x not: recorder_overhead_pct "
-          f"{res['recorder_overhead_pct']:.0f} %; through a fleet node, not recorded, "
-          f"{res['lockstep_multiprocess_fleet_rtf']:.1f}x")
-    print("two processes, the leader in the fleet node (--fleet-leader, not recorded): "
-          + ", ".join(f"{c} {res[f'lockstep_fleet_leader_rtf_{c}']:.1f}x" for c in CASES))
-    print("every node on CPU 0 (--cpus 0), not recorded: one process per node "
-          + ", ".join(f"{c} {res[f'lockstep_multiprocess_unrecorded_pinned_rtf_{c}']:.1f}x" for c in CASES)
-          + "; two processes (--fleet-leader) "
-          + ", ".join(f"{c} {res[f'lockstep_fleet_leader_pinned_rtf_{c}']:.1f}x" for c in CASES))
-    per_case = lambda key: ", ".join(f"{c} {res[f'{key}_{c}']:.1f}x" for c in CASES)  # noqa: E731
+        lines.append(f"{label:<46}{num(res[key.format(CASES[0])]):>17} {num(res[key.format(CASES[1])]):>18}")
+    lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
+              f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
+              f"{num(res['lockstep_multiprocess_rtf'], unit='')}"]
+    lines += ["", f"ceiling, the same graph's messages with empty callbacks: {num(res['lockstep_ceiling_rtf'])} "
+              f"({num(res['lockstep_ceiling_ms_per_step'], '.2f', ' ms')} per step); with message objects "
+              f"{num(res['lockstep_ceiling_typed_rtf'])} ({num(res['lockstep_ceiling_typed_ms_per_step'], '.2f', ' ms')}"
+              " per step)"]
+    lines += ["", f"recording (medians of {PAIRS} pairs): {num(res['lockstep_multiprocess_recorded_rtf'])} recorded, "
+              f"{num(res['lockstep_multiprocess_unrecorded_rtf'])} not: recorder_overhead_pct "
+              f"{num(res['recorder_overhead_pct'], '.0f', ' %')}; through a fleet node, not recorded, "
+              f"{num(res['lockstep_multiprocess_fleet_rtf'])}"]
+    per_case = lambda key: ", ".join(f"{c} {num(res[f'{key}_{c}'])}" for c in CASES)  # noqa: E731
+    lines.append("two processes, the leader in the fleet node (--fleet-leader, not recorded): "
+                 + per_case("lockstep_fleet_leader_rtf"))
+    lines.append("every node on CPU 0 (--cpus 0), not recorded: one process per node "
+                 + per_case("lockstep_multiprocess_unrecorded_pinned_rtf") + "; two processes (--fleet-leader) "
+                 + per_case("lockstep_fleet_leader_pinned_rtf"))
     for tier, (_, flags, what) in TIERS.items():
         label = f"{what} ({flags})"
         if res[f"lockstep_ceiling_{tier}_rtf"] is None:
-            print(f"{label}: skipped (needs root)")
+            lines.append(f"{label}: skipped (needs root)")
             continue
-        print(f"{label}: one process per node, recorded "
-              + per_case(f"lockstep_multiprocess_{tier}_rtf") + "; not recorded "
-              + per_case(f"lockstep_multiprocess_unrecorded_{tier}_rtf")
-              + f" (recorder_overhead_{tier}_pct {res[f'recorder_overhead_{tier}_pct']:.0f} %, medians of {PAIRS} pairs); "
-              "followers in one process " + per_case(f"lockstep_grouped_{tier}_rtf") + "; two processes (--fleet-leader) "
-              + per_case(f"lockstep_fleet_leader_{tier}_rtf")
-              + f"; ceiling {res[f'lockstep_ceiling_{tier}_rtf']:.1f}x "
-              f"({res[f'lockstep_ceiling_{tier}_ms_per_step']:.2f} ms per step)")
-    print(f"\n{'':>10}{'one process per follower':^48}{'all followers in one process':^33}"
-          f"{'one fleet node':^26}")
-    print(f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"
-          f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}{'RTF':>9}{'RSS sim':>9}{'RSS fleet':>11}")
-    fmt = lambda x: "n/a" if x is None else f"{x:.0f}"  # noqa: E731
+        lines.append(f"{label}: one process per node, recorded "
+                     + per_case(f"lockstep_multiprocess_{tier}_rtf") + "; not recorded "
+                     + per_case(f"lockstep_multiprocess_unrecorded_{tier}_rtf")
+                     + f" (recorder_overhead_{tier}_pct {num(res[f'recorder_overhead_{tier}_pct'], '.0f', ' %')}, "
+                     f"medians of {PAIRS} pairs); followers in one process " + per_case(f"lockstep_grouped_{tier}_rtf")
+                     + "; two processes (--fleet-leader) " + per_case(f"lockstep_fleet_leader_{tier}_rtf")
+                     + f"; ceiling {num(res[f'lockstep_ceiling_{tier}_rtf'])} "
+                     f"({num(res[f'lockstep_ceiling_{tier}_ms_per_step'], '.2f', ' ms')} per step)")
+    lines += ["", f"{'':>10}{'one process per follower':^48}{'all followers in one process':^33}{'one fleet node':^26}",
+              f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"
+              f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}{'RTF':>9}{'RSS sim':>9}{'RSS fleet':>11}"]
+    mb = lambda x: num(x, ".0f", "") if x is not None else "n/a"  # noqa: E731
     for n in FOLLOWERS:
-        r, g, fl = res[f"followers_{n}_rss_mb"], res[f"followers_{n}_grouped_rss_mb"], res[f"followers_{n}_fleet_rss_mb"]
-        print(f"{n:>10}{res[f'followers_{n}_rtf']:>8.2f}x{fmt(r['simulator']):>14}{fmt(r['leader']):>12}"
-              f"{fmt(r['follower_mean']):>13}{res[f'followers_{n}_grouped_rtf']:>8.2f}x{fmt(g['simulator']):>9}"
-              f"{fmt(g['followers']):>15}{res[f'followers_{n}_fleet_rtf']:>8.2f}x{fmt(fl['simulator']):>9}"
-              f"{fmt(fl['fleet']):>11}")
-    print("\ncost with duration (case 2): simulated s; headless, wall ms per simulated s; multi-process "
-          "real-time factor while stepping, the script's whole wall time, and of it start-up and shut-down")
-    print(f"{'sim s':>8}{'headless':>11}{'not recorded':>30}{'recorded':>30}")
-    for d, row in res["duration_costs"].items():
-        print(f"{d:>8}{row['headless_ms_per_sim_s']:>8.2f} ms" + "".join(
-            f"{row[f'{m}_rtf']:>11.2f}x {row[f'{m}_total_wall_s']:>7.1f} s {row[f'{m}_fixed_s']:>5.1f} s"
-            for m in ("unrecorded", "recorded")))
-    print(f"\nmontecarlo_1000_runs_s {res['montecarlo_1000_runs_s']:.1f} "
-          f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)")
+        r, g, fl = (res[f"followers_{n}{way}_rss_mb"] or {} for way in ("", "_grouped", "_fleet"))
+        lines.append(f"{n:>10}{num(res[f'followers_{n}_rtf'], '.2f'):>9}{mb(r.get('simulator')):>14}"
+                     f"{mb(r.get('leader')):>12}{mb(r.get('follower_mean')):>13}"
+                     f"{num(res[f'followers_{n}_grouped_rtf'], '.2f'):>9}{mb(g.get('simulator')):>9}"
+                     f"{mb(g.get('followers')):>15}{num(res[f'followers_{n}_fleet_rtf'], '.2f'):>9}"
+                     f"{mb(fl.get('simulator')):>9}{mb(fl.get('fleet')):>11}")
+    lines += ["", "cost with duration (case 2): simulated s; headless, wall ms per simulated s; multi-process "
+              "real-time factor while stepping, the script's whole wall time, and of it start-up and shut-down",
+              f"{'sim s':>8}{'headless':>11}{'not recorded':>30}{'recorded':>30}"]
+    for d, row in (res["duration_costs"] or {}).items():
+        lines.append(f"{d:>8}{num(row['headless_ms_per_sim_s'], '.2f', ' ms'):>11}" + "".join(
+            f"{num(row[f'{m}_rtf'], '.2f'):>12} {num(row[f'{m}_total_wall_s'], '.1f', ' s'):>9} "
+            f"{num(row[f'{m}_fixed_s'], '.1f', ' s'):>7}" for m in ("unrecorded", "recorded")))
+    lines += ["", f"montecarlo_1000_runs_s {num(res['montecarlo_1000_runs_s'], unit='')} "
+              f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)"]
+    failures, lost = res.get("failed_attempts") or [], res.get("failed_keys") or []
+    if failures:
+        again = sorted({f["key"] for f in failures} - set(lost))
+        lines += ["", f"{len(failures)} failed attempts (failed_attempts in the JSON holds their errors)"]
+        lines += [f"  failed, then measured on the next attempt: {', '.join(again)}"] if again else []
+        lines += [f"  failed every attempt, no value: {', '.join(lost)}"] if lost else []
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
+    ap.add_argument("--json", default=None, help="also write the results to this JSON file")
+    ap.add_argument("--repo", default=".", help="repository root")
+    args = ap.parse_args(argv)
+    repo = Path(args.repo).resolve()
+    duration = 20.0 if args.quick else 60.0
+    domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
+    res = measure(repo, duration, args.quick, domain, Attempts())
+    print("\n" + report(res, duration))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
-    return 0
+    return 1 if res["failed_keys"] else 0
 
 
 if __name__ == "__main__":
