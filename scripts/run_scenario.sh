@@ -3,7 +3,7 @@
 #   scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd] [--out DIR] [--realtime [RATE]]
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
-#                           [--recorder-nice idle|N] [--cpus LIST] [--low-latency] [--rt-priority N]
+#                           [--recorder-nice idle|N] [--record-topics REGEX] [--cpus LIST] [--low-latency] [--rt-priority N]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C (they end with it even if it is killed); writes DIR/metrics.json and prints the summary.
@@ -13,6 +13,8 @@
 # a simulator and a fleet process, two messages per step).
 # Every run is recorded to DIR/<scenario>.mcap (rosbag2-compatible) unless --no-record;
 # --split-bag S splits it into DIR/<scenario>_0.mcap, _1.mcap ... of S sim seconds each.
+# --record-topics REGEX records only the topics whose whole name REGEX matches (Python re;
+# at least one per-step topic): the others that only the recorder reads are then not sent.
 # The recorder needs throughput, not latency: it runs at nice N (default 10, 0..19); idle runs it
 # under SCHED_IDLE, on CPU time no node wants (faster, but see docs/reliability.md). The simulator
 # holds its next step while the recorder is 300 steps behind, so a starved recorder loses nothing.
@@ -27,9 +29,9 @@
 # Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 cpus="" lowlat=false rt_priority=""
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" cpus="" lowlat=false rt_priority=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -47,6 +49,7 @@ while [ $# -gt 0 ]; do
     --fleet-leader) fleet=true; fleet_leader=true; shift ;;
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
+    --record-topics) [ $# -ge 2 ] || usage; record_topics="$2"; shift 2 ;;
     --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
     --low-latency) lowlat=true; shift ;;
     --rt-priority) [ $# -ge 2 ] || usage; rt_priority="$2"; shift 2 ;;
@@ -97,6 +100,12 @@ source "$HERE/domain.sh"
 unset USV_PARENT_PID            # set below, for the nodes this script starts (not for --in-process)
 scenario="$(realpath -m "$scenario")"
 info="$(python -m usv_sim.check_scenario "$scenario")" || exit 2
+rec_topics_p=()
+if [ -n "$record_topics" ]; then
+  { $record && ! $inprocess; } || { echo "error: --record-topics is for a recorded run (not with --no-record or --in-process)" >&2; exit 2; }
+  python -m usv_formation.bag.topics "$scenario" "$record_topics" >/dev/null || exit 2
+  rec_topics_p=(-p "topics_regex:='${record_topics//\'/\'\'}'")    # a YAML string, whatever REGEX holds
+fi
 name=$(echo "$info" | awk 'NR==1 {print $2}')
 default_lvtd=$(echo "$info" | awk 'NR==1 {print $3}')
 lvtd_suffix=""
@@ -137,6 +146,7 @@ pidfile="$(mktemp "${TMPDIR:-/tmp}/usv_run_pids.XXXXXX")"
   while read -r p; do kill -KILL "$p" 2>/dev/null || true; done < "$pidfile"
   rm -f "$pidfile" ) </dev/null >/dev/null 2>&1 &
 reaper_pid=$!
+disown "$reaper_pid"      # not a job of ours: bash would report its SIGKILL by cleanup as "Killed"
 pids=() names=()
 interrupted=false
 stop_within() {  # stop_within SECONDS PID...: SIGINT, then SIGKILL what still runs after SECONDS (returns 1 then)
@@ -178,7 +188,7 @@ if $record; then
   bag="$out/$name${lvtd_suffix}.mcap"
   rm -f "$bag" "${bag%.mcap}"_[0-9]*.mcap
   start recorder "$out/logs/recorder.log" "${recorder_prio[@]}" "$bin_recorder" --executor "$executor" --ros-args \
-    -p scenario:="$scenario" -p path:="$bag" -p max_bag_duration_s:="$split" "${lvtd_args[@]}"
+    -p scenario:="$scenario" -p path:="$bag" -p max_bag_duration_s:="$split" "${rec_topics_p[@]}" "${lvtd_args[@]}"
   rec_pid=${pids[-1]}; wait_rec=true
 fi
 while read -r vname role; do

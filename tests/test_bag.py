@@ -1,6 +1,7 @@
 """Recording to rosbag2-compatible MCAP, reading back, analysis, replay, damaged files."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -17,13 +18,17 @@ from test_ros_graph import assert_same_metrics
 from usv_formation.analyze import load_run, metrics_of
 from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text
 from usv_formation.bag.reader import BagError, bag_pieces, read_bag
+from usv_formation.bag.topics import DIAGNOSTICS, expected_topics, selected_topics
 from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
-from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns, expected_topics
+from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns
 from usv_sim.core.scenario import load_scenario
+from usv_sim.nodes.common import NodeSetupError
 from usv_sim.nodes.messages import TRUTH_FIELDS
+import rclpy
+from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 REPO = Path(__file__).resolve().parents[1]
@@ -186,6 +191,55 @@ def test_every_step_is_in_the_bag(recorded):
     assert md["version"] == 9 and md["storage_identifier"] == "mcap" and md["ros_distro"] == "jazzy"
     assert md["message_count"] == sum(bag.count(t) for t in bag.topics)
     assert {t["topic_metadata"]["name"] for t in md["topics_with_message_count"]} == set(bag.topics)
+
+
+def test_topic_sets_of_a_scenario():
+    """bag.topics: the 15 per-step topics of a paper case, 5 of them diagnostics that only
+    the recorder reads; a regex keeps the names it matches in full."""
+    s = load_scenario(REPO / "scenarios" / "straight_triangle.yaml")
+    topics, per_step = expected_topics(s)
+    assert len(per_step) == 15 and set(selected_topics(s, "")[0]) == set(topics)
+    _, diag = selected_topics(s, DIAGNOSTICS)
+    assert diag == {"/simulator/truth", "/leader/leader_pose", "/leader/control_terms", "/follower_1/control_terms",
+                    "/follower_2/control_terms"}
+    assert selected_topics(s, "/leader/odom")[1] == {"/leader/odom"}
+    with pytest.raises(ValueError, match=r"'/leader/odo' matches none of the per-step topics of scenario "
+                                         r"'straight_triangle' \(/follower_1/cmd_wrench, "):
+        selected_topics(s, "/leader/odo")                   # in full: a prefix is not a match
+    with pytest.raises(ValueError, match=r"'\(' is not a regular expression \(missing \), unterminated"):
+        selected_topics(s, "(")
+
+
+def test_a_recorder_given_a_regex_records_those_topics_alone(tmp_path, line_path):
+    """topics_regex: the bag holds the topics it names, every step of them, and the
+    diagnostics it leaves out are not even sent (their publishers see no reader)."""
+    scen, bag_path, m = _record(tmp_path, line_path, topics_regex=f"(?!(?:{DIAGNOSTICS})$).*")
+    bag = read_bag(bag_path)
+    assert bag.complete and not bag.problems
+    _, per_step = expected_topics(load_scenario(scen))
+    kept = {t for t in per_step if t in bag.topics}
+    assert len(kept) == 10 and not kept & {"/simulator/truth", "/leader/leader_pose", "/follower_1/control_terms"}
+    for topic in kept:
+        assert bag.count(topic) == 150, topic
+    assert m["vessels"]["follower_1"]["final_error_m"] > 0      # the run itself is whole
+
+
+@pytest.mark.parametrize("regex, expect", [("[", "'[' is not a regular expression"),
+                                           ("/clock", "'/clock' matches none of the per-step topics")])
+def test_a_recorder_given_a_bad_regex_says_so(tmp_path, line_path, regex, expect):
+    scen = tmp_path / "short.yaml"
+    scen.write_text(f"base: {line_path}\n")
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            with pytest.raises(NodeSetupError, match=r"recorder: parameter 'topics_regex': " + re.escape(expect)):
+                RecorderNode(context=ctx, parameter_overrides=[
+                    Parameter("scenario", value=str(scen)), Parameter("path", value=str(tmp_path / "x.mcap")),
+                    Parameter("topics_regex", value=regex)])
+        finally:
+            rclpy.shutdown(context=ctx)
+    assert not (tmp_path / "x.mcap").exists()
 
 
 def test_independent_decoder_reads_what_was_sent(recorded):

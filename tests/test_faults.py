@@ -12,7 +12,7 @@ import pytest
 from rosutil import private_domain
 from usv_formation.analyze import load_run
 from usv_formation.bag.reader import read_bag
-from usv_formation.nodes.recorder_node import expected_topics
+from usv_formation.bag.topics import expected_topics
 from usv_sim.core.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]

@@ -35,6 +35,7 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
     assert "follower_2" in r.stdout                    # the summary table
     assert "real-time factor" in r.stderr or "done:" in r.stderr
+    assert "Killed" not in r.stderr and "run_scenario.sh: line" not in r.stderr   # no word from bash on its jobs
     for node in ("simulator", "leader", "follower_1", "follower_2", "recorder"):
         assert (tmp_path / "out" / "logs" / f"{node}.log").exists()
     assert not _no_orphans()
@@ -62,6 +63,18 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)
     assert r.returncode == 2 and expect in r.stderr
+
+
+@pytest.mark.parametrize("args, expect", [
+    (["--record-topics", "["], "error: --record-topics '[' is not a regular expression"),
+    (["--record-topics", "/clock"], "error: --record-topics '/clock' matches none of the per-step topics"),
+    (["--record-topics", ".*", "--no-record"], "error: --record-topics is for a recorded run"),
+    (["--record-topics", ".*", "--in-process"], "error: --record-topics is for a recorded run"),
+])
+def test_bad_record_topics_start_nothing(repo, tmp_path, args, expect):
+    r = _run(repo, "scenarios/straight_triangle.yaml", "--out", tmp_path / "o", *args)
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith(expect), r.stderr
+    assert not any((tmp_path / "o").rglob("*.log")) and not _no_orphans()
 
 
 def test_bad_scenario_starts_nothing(repo, tmp_path):

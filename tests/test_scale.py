@@ -112,3 +112,17 @@ def test_bench_measures_cost_with_duration(repo, tmp_path):
         assert row["headless_ms_per_sim_s"] > 0
         for mode in ("unrecorded", "recorded"):
             assert row[f"{mode}_total_wall_s"] > float(d) / row[f"{mode}_rtf"] > 0
+
+
+def test_recorder_study_measures_every_topic_set(repo, tmp_path):
+    """recorder_study: each way once, its messages per step, medians and overheads."""
+    from usv_formation.bench import Attempts
+    from usv_formation.recorder_study import SETS, report, study
+    res = study(repo, 1, 1.0, tmp_path, Attempts())
+    assert res["per_step_messages"] == {"none": 0, "all": 15, "lockstep": 10, "diagnostics": 5}
+    assert all(len(res["runs"][w]) == 1 and res["median_rtf"][w] > 0 for w in SETS)
+    base = res["median_rtf"]["none"]
+    assert res["overhead_pct"]["all"] == pytest.approx(100 * (base - res["median_rtf"]["all"]) / base)
+    assert not res["failed_keys"] and "lockstep" in report(res)
+    assert (tmp_path / "mp_straight_triangle_1_events_all0" / "straight_triangle.mcap").exists()
+    assert not (tmp_path / "mp_straight_triangle_1_events_none0" / "straight_triangle.mcap").exists()

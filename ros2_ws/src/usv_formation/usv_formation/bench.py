@@ -160,8 +160,9 @@ class Attempts:
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
                      cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
-                     timeout_s: float | None = None) -> float:
-    """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader);
+                     timeout_s: float | None = None, record_topics: str = "") -> float:
+    """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader;
+    record_topics: --record-topics);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
@@ -174,6 +175,7 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     cmd += ["--cpus", cpus] if cpus else []
     cmd += ["--low-latency"] if low_latency else []
     cmd += ["--rt-priority", str(rt_priority)] if rt_priority else []
+    cmd += ["--record-topics", record_topics] if record_topics else []
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)

@@ -6,7 +6,9 @@ time and each complete on its own (see bag.writer).  Long recordings need it for
 flat memory: a writer holds the open file's chunk index until it closes that file.
 
 It subscribes to the serialized messages (no deserialization) of every topic the
-scenario's graph uses, plus any other topic it discovers, and writes them with
+scenario's graph uses, plus any other topic it discovers, or with `topics_regex` only
+those whose whole name the regular expression matches (as `ros2 bag record -e`, but
+re.fullmatch; bag.topics), and writes them with
 bag.writer.BagWriter.  log_time is simulation time: the stamp in the message's
 header, read from its CDR bytes, or for unstamped types the newest stamp seen.
 
@@ -57,12 +59,12 @@ from rclpy.task import Future
 from std_msgs.msg import Bool, UInt64
 
 from usv_sim.core.scenario import ScenarioError, load_scenario
-from usv_sim.nodes.messages import TRUTH_TOPIC
 from usv_sim.nodes.common import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
                                   sched_policy, spin_until_done)
 from usv_sim.parent import exit_with_parent
 
 from ..bag.definitions import msg_text, normalize
+from ..bag.topics import selected_topics, topic_filter
 from ..bag.writer import BagWriter
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -70,26 +72,6 @@ MATCH_SETTLE_S = 1.0
 POLL_AFTER_S = 0.25   # a per-step topic silent this long while behind is taken from its reader
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
-    "odom": "nav_msgs/msg/Odometry",
-    "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
-    "control_terms": "sensor_msgs/msg/JointState",
-}
-LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
-                 "leader_pose": "geometry_msgs/msg/PoseStamped"}
-
-
-def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
-    """(topic -> type for everything the graph publishes, the per-step topics among them)."""
-    topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
-              TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
-    for v in scenario.vessels:
-        topics.update({f"/{v.name}/{t}": ty for t, ty in VESSEL_TOPICS.items()})
-    topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})
-    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed")}
-    return topics, per_step
-
 
 def is_stamped(type_name: str) -> bool:
     """True if the type's first field is a Header or a builtin Time (stamp at CDR offset 4)."""
@@ -170,8 +152,14 @@ class RecorderNode(Node):
             raise NodeSetupError("recorder: parameters 'scenario' and 'path' are required")
         self.scenario = load_scenario(path)
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "label stored in the bag: did the controllers use the LVTD")
+        regex = p.declare("topics_regex", "", "record only the topics whose whole name this regular expression "
+                          "matches (empty: every topic); at least one per-step topic")
         p.check_overrides()
-        self.topics, self.per_step = expected_topics(self.scenario)
+        try:
+            self.keep = topic_filter(regex)
+            self.topics, self.per_step = selected_topics(self.scenario, regex)
+        except ValueError as exc:
+            raise NodeSetupError(f"recorder: parameter 'topics_regex': {exc}") from None
         self.writer = BagWriter(out, chunk_size=chunk, max_duration_ns=int(round(split * 1e9)))
         # what the analyzer needs to recompute metrics.json, and the scenario file itself
         s = self.scenario
@@ -202,7 +190,8 @@ class RecorderNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._tick, clock=wall)
         self.create_timer(1.0, self._discover, clock=wall)
-        self.get_logger().info(f"recording {len(self.topics)} topics of '{self.scenario.name}' to {out} "
+        only = f" matching '{regex}'" if regex else ""
+        self.get_logger().info(f"recording {len(self.topics)} topics{only} of '{self.scenario.name}' to {out} "
                                f"({sched_policy()}, nice {os.nice(0)})")
 
     def _subscribe(self, topic: str, type_name: str, qos) -> None:
@@ -218,7 +207,8 @@ class RecorderNode(Node):
     def _discover(self) -> None:
         """Record topics nobody listed (rosout, parameter events, a user's own)."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subs or topic.startswith("/recorder/") or topic == "/simulator/done" or not types:
+            if (topic in self.subs or topic.startswith("/recorder/") or topic == "/simulator/done" or not types
+                    or not self.keep(topic)):
                 continue
             try:
                 infos = self.get_publishers_info_by_topic(topic)

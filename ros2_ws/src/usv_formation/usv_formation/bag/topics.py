@@ -1,0 +1,83 @@
+"""Which topics a run's graph publishes, and the subset a recorder is asked to keep.
+
+`python -m usv_formation.bag.topics SCENARIO.yaml REGEX` checks REGEX against the
+scenario's topics as the recorder would and prints the topics it keeps, one per line;
+exit 2 with one line naming the problem (run_scenario.sh --record-topics calls it
+before it starts any node).
+"""
+from __future__ import annotations
+
+import re
+import sys
+
+from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.nodes.messages import TRUTH_TOPIC
+
+VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
+    "odom": "nav_msgs/msg/Odometry",
+    "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
+    "control_terms": "sensor_msgs/msg/JointState",
+}
+LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+                 "leader_pose": "geometry_msgs/msg/PoseStamped"}
+# Topics only the recorder reads: their publishers send them only while subscribed
+# (docs/performance.md, "Recording"); the rest of the per-step topics also reach a node.
+DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose"
+
+
+def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
+    """(topic -> type for everything the graph publishes, the per-step topics among them)."""
+    topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
+              TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
+    for v in scenario.vessels:
+        topics.update({f"/{v.name}/{t}": ty for t, ty in VESSEL_TOPICS.items()})
+    topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})
+    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed")}
+    return topics, per_step
+
+
+def topic_filter(regex: str):
+    """A predicate on topic names: re.fullmatch(regex, name); every name for "".
+    ValueError, naming the pattern, if it is not a regular expression."""
+    if not regex:
+        return lambda name: True
+    try:
+        pattern = re.compile(regex)
+    except re.error as exc:
+        raise ValueError(f"'{regex}' is not a regular expression ({exc})") from None
+    return lambda name: pattern.fullmatch(name) is not None
+
+
+def selected_topics(scenario, regex: str) -> tuple[dict[str, str], set[str]]:
+    """expected_topics() cut to the names `regex` matches in full.
+
+    ValueError if it keeps none of the per-step topics: the simulator paces itself on the
+    recorder's progress through them, so a recorder must hold at least one."""
+    keep = topic_filter(regex)
+    topics, per_step = expected_topics(scenario)
+    topics = {t: ty for t, ty in topics.items() if keep(t)}
+    if not per_step & set(topics):
+        raise ValueError(f"'{regex}' matches none of the per-step topics of scenario '{scenario.name}' "
+                         f"({', '.join(sorted(per_step))}); the recorder needs at least one")
+    return topics, per_step & set(topics)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2:
+        print("usage: python -m usv_formation.bag.topics SCENARIO.yaml REGEX", file=sys.stderr)
+        return 2
+    try:
+        topics, _ = selected_topics(load_scenario(argv[0]), argv[1])
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"error: --record-topics {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(sorted(topics)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

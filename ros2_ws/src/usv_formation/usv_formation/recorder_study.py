@@ -1,0 +1,94 @@
+"""`recorder_study [--rounds N] [--duration S] [--low-latency] [--rt-priority N] [--json FILE]`:
+what recording costs, by the set of topics recorded.
+
+Runs case 2 (cut to S sim seconds) through scripts/run_scenario.sh, one process per
+node, in each of the ways of SETS, ROUNDS times, interleaved (the order turns by one
+each round, so that no way always follows the same other):
+  none         not recorded (--no-record)
+  all          every topic (the default)
+  lockstep     every topic but the diagnostics that only the recorder reads
+               (bag.topics.DIAGNOSTICS: the simulator's truth, control_terms,
+               leader_pose), which their publishers then do not send
+  diagnostics  those diagnostics alone
+Prints each way's median real-time factor and its overhead against `none`'s median,
+100 (none - way) / none. Single runs scatter by ±15-30 % (docs/performance.md): read
+the medians, and more rounds for smaller differences.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+from .bag.topics import DIAGNOSTICS, selected_topics
+from .bench import Attempts, _short, median, multiprocess_rtf
+from usv_sim.core.scenario import load_scenario
+
+# way -> --record-topics (None: not recorded, "": every topic)
+SETS = {"none": None, "all": "", "lockstep": f"(?!(?:{DIAGNOSTICS})$).*", "diagnostics": DIAGNOSTICS}
+CASE = "straight_triangle"
+
+
+def per_step_counts(scenario_path: Path) -> dict[str, int]:
+    """How many messages a step brings the recorder, for each way."""
+    s = load_scenario(scenario_path)
+    return {way: 0 if regex is None else len(selected_topics(s, regex)[1]) for way, regex in SETS.items()}
+
+
+def study(repo: Path, rounds: int, duration: float, tmp: Path, attempts: Attempts, **how) -> dict:
+    short = _short(repo, CASE, duration, tmp)
+    ways = list(SETS)
+    runs: dict[str, list] = {w: [] for w in ways}
+    for r in range(rounds):
+        for w in ways[r % len(ways):] + ways[:r % len(ways)]:
+            print(f"  round {r + 1}/{rounds}: {w} ...", file=sys.stderr, flush=True)
+            regex = SETS[w]
+            runs[w].append(attempts(f"{w}_{r}", multiprocess_rtf, repo, short, tmp, record=regex is not None,
+                                    record_topics=regex or "", tag=f"_{w}{r}", **how))
+    med = {w: median(v) for w, v in runs.items()}
+    base = med["none"]
+    return {"case": CASE, "duration_s": duration, "rounds": rounds, "how": how,
+            "per_step_messages": per_step_counts(short), "runs": runs, "median_rtf": med,
+            "overhead_pct": {w: None if base is None or med[w] is None else 100.0 * (base - med[w]) / base
+                             for w in ways if w != "none"},
+            "failed_attempts": attempts.failures, "failed_keys": attempts.lost}
+
+
+def report(res: dict) -> str:
+    lines = [f"recording by topic set: {res['case']}, {res['duration_s']:g} s per run, {res['rounds']} rounds"
+             + (f", {res['how']}" if res["how"] else ""),
+             f"{'way':<13}{'messages per step':>18}{'median RTF':>12}{'overhead':>10}   runs"]
+    for w, regex in SETS.items():
+        m, o = res["median_rtf"][w], res["overhead_pct"].get(w)
+        runs = ", ".join("failed" if x is None else f"{x:.2f}" for x in res["runs"][w])
+        lines.append(f"{w:<13}{res['per_step_messages'][w]:>18}{'failed' if m is None else f'{m:.2f}x':>12}"
+                     f"{'' if w == 'none' else ('failed' if o is None else f'{o:.0f} %'):>10}   {runs}")
+    if res["failed_keys"]:
+        lines.append(f"failed every attempt, no value: {', '.join(res['failed_keys'])}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="recorder_study", description=__doc__.split("\n")[0])
+    ap.add_argument("--rounds", type=int, default=5, help="runs of each way (default 5)")
+    ap.add_argument("--duration", type=float, default=40.0, help="sim seconds per run (default 40)")
+    ap.add_argument("--low-latency", action="store_true", help="run_scenario.sh --low-latency (root)")
+    ap.add_argument("--rt-priority", type=int, default=0, help="run_scenario.sh --rt-priority N (root)")
+    ap.add_argument("--json", default=None, help="also write the results to this JSON file")
+    ap.add_argument("--repo", default=".", help="repository root")
+    args = ap.parse_args(argv)
+    if args.rounds < 1 or not args.duration > 0:
+        ap.error(f"--rounds must be >= 1 and --duration > 0, got {args.rounds} and {args.duration:g}")
+    how = {k: v for k, v in (("low_latency", args.low_latency), ("rt_priority", args.rt_priority)) if v}
+    with tempfile.TemporaryDirectory(prefix="usv_recorder_study_") as d:
+        res = study(Path(args.repo).resolve(), args.rounds, args.duration, Path(d), Attempts(), **how)
+    print(report(res))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    return 1 if res["failed_keys"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

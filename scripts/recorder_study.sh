@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# What recording costs, by the set of topics recorded (interleaved runs of case 2):
+#   scripts/recorder_study.sh [--rounds N] [--duration S] [--low-latency] [--rt-priority N] [--json FILE]
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$ROOT"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+exec python -m usv_formation.recorder_study --repo "$ROOT" "$@"
