@@ -420,6 +420,23 @@ def test_bench_runs_a_failed_measurement_once_more_then_goes_on(tmp_path, fails,
     assert all("node failed" in f["error"] for f in attempts.failures)
 
 
+def test_bench_does_not_take_a_degraded_run_for_a_measurement(tmp_path):
+    """A run the simulator finished without some vessels (nodes hung at start-up, zero
+    thrust for them) exits 0, but its real-time factor is not the graph's: a failure."""
+    from usv_formation.bench import Attempts, multiprocess_rtf
+    fake = tmp_path / "repo" / "scripts"
+    fake.mkdir(parents=True)
+    (fake / "run_scenario.sh").write_text(
+        "#!/bin/bash\nwhile [ $# -gt 0 ]; do [ \"$1\" = --out ] && out=\"$2\"; shift; done\n"
+        "echo '{\"real_time_factor\": 5.0}' > \"$out/run_info.json\"\n"
+        "echo '{\"missed_steps\": {\"leader\": 1, \"follower_1\": 0, \"follower_4\": 600}}' > \"$out/metrics.json\"\n")
+    (fake / "run_scenario.sh").chmod(0o755)
+    attempts = Attempts()
+    assert attempts("k", multiprocess_rtf, tmp_path / "repo", tmp_path / "case.yaml", tmp_path) is None
+    assert len(attempts.failures) == 2
+    assert "degraded, 2 vessels missed steps (follower_4 600, leader 1)" in attempts.failures[0]["error"]
+
+
 def test_bench_report_prints_failed_measurements_and_names_them():
     """A bench whose every run failed still prints its whole table, 'failed' in each cell."""
     from collections import defaultdict

@@ -5,7 +5,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                kernels (headless_python_rtf_*: the Python reference, USV_NATIVE=0);
                                the median of HEADLESS_RUNS runs each
   lockstep_inprocess_rtf       the ROS graph, all nodes in one process (EventsExecutor)
-  lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh)
+  lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh), recorded
+                               (lockstep_multiprocess_unrecorded_events_rtf_*: each case once more,
+                               not recorded)
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -40,8 +42,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
 
-A run that fails, or is stopped after RUN_TIMEOUT_S (a node hung inside Fast DDS,
-docs/reliability.md), is run once more (RETRIES); if that fails too, its key is null
+A run that fails, is stopped after RUN_TIMEOUT_S, or is degraded (a vessel missed steps:
+the simulator went on without a node hung inside Fast DDS, docs/reliability.md), is run
+once more (RETRIES); if that fails too, its key is null
 (printed "failed") and the bench goes on. Every failed attempt is listed under
 `failed_attempts` with its error. Exit 0 if every measurement has a value, else 1.
 """
@@ -205,6 +208,15 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
         raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode}):\n{err[-2000:]}")
     if rss is not None:
         rss.update({k: max(v) / 1024 for k, v in samples.items()})
+    metrics = out / "metrics.json"
+    missed = json.loads(metrics.read_text()).get("missed_steps", {}) if metrics.exists() else {}
+    if any(missed.values()):
+        # a vessel the simulator stepped without (zero thrust): seen with nodes hung at start-up
+        # in Fast DDS (docs/reliability.md); the graph that ran was not the one asked for
+        worst = sorted(((n, k) for k, n in missed.items() if n), reverse=True)
+        raise RuntimeError(f"run_scenario.sh {scenario_path}: degraded, {len(worst)} vessels missed steps ("
+                           + ", ".join(f"{k} {n}" for n, k in worst[:5]) + (", ..." if len(worst) > 5 else "")
+                           + f"): not a measurement of the whole graph; logs in {out}")
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
 
@@ -303,6 +315,9 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
                 print(f"  {case}: multi-process ({ex}) ...", file=sys.stderr, flush=True)
                 key = f"lockstep_multiprocess_{ex}_rtf_{case}"
                 res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, ex)
+            key = f"lockstep_multiprocess_unrecorded_events_rtf_{case}"
+            print(f"  {case}: multi-process (events), not recorded ...", file=sys.stderr, flush=True)
+            res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, record=False, tag="_norec")
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -380,6 +395,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
     res["headless_rtf"] = slowest(res, "headless_rtf")
     res["lockstep_inprocess_rtf"] = slowest(res, "lockstep_inprocess_events_rtf")
     res["lockstep_multiprocess_rtf"] = slowest(res, "lockstep_multiprocess_events_rtf")
+    res["lockstep_multiprocess_unrecorded_events_rtf"] = slowest(res, "lockstep_multiprocess_unrecorded_events_rtf")
     res["failed_attempts"] = attempts.failures
     res["failed_keys"] = attempts.lost
     return res
@@ -400,12 +416,16 @@ def report(res: dict, duration: float) -> str:
             ("ROS lock-step, in-process, EventsExecutor", "lockstep_inprocess_events_rtf_{}"),
             ("ROS lock-step, in-process, SingleThreaded", "lockstep_inprocess_single_rtf_{}"),
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
+            ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
+    cell = lambda key: num(res[key]) if key in res else "n/a"  # noqa: E731 (n/a: a JSON from before the key)
     for label, key in rows:
-        lines.append(f"{label:<46}{num(res[key.format(CASES[0])]):>17} {num(res[key.format(CASES[1])]):>18}")
+        lines.append(f"{label:<46}{cell(key.format(CASES[0])):>17} {cell(key.format(CASES[1])):>18}")
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
               f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
-              f"{num(res['lockstep_multiprocess_rtf'], unit='')}"]
+              f"{num(res['lockstep_multiprocess_rtf'], unit='')} (not recorded "
+              + (num(res["lockstep_multiprocess_unrecorded_events_rtf"], unit="")
+                 if "lockstep_multiprocess_unrecorded_events_rtf" in res else "n/a") + ")"]
     lines += ["", f"ceiling, the same graph's messages with empty callbacks: {num(res['lockstep_ceiling_rtf'])} "
               f"({num(res['lockstep_ceiling_ms_per_step'], '.2f', ' ms')} per step); with message objects "
               f"{num(res['lockstep_ceiling_typed_rtf'])} ({num(res['lockstep_ceiling_typed_ms_per_step'], '.2f', ' ms')}"

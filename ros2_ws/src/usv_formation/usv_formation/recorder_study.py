@@ -3,7 +3,7 @@ what recording costs, by the set of topics recorded.
 
 Runs case 2 (cut to S sim seconds) through scripts/run_scenario.sh, one process per
 node, in each of the ways of SETS, ROUNDS times, interleaved (the order turns by one
-each round, so that no way always follows the same other):
+each round, so that each way takes each place in a round in turn):
   none         not recorded (--no-record)
   all          every topic (the default)
   lockstep     every topic but the diagnostics that only the recorder reads

@@ -2,11 +2,12 @@
 
 Runs scripts/run_scenario.sh on case 1 stretched to S seconds of simulated time
 (recorded; the bag split every --split-bag sim seconds, default 900, 0 for one
-file), samples the resident memory (RSS) of every node process every 10 s,
+file), samples the resident memory (RSS) of every node process every second for
+the first minute and every 10 s after (a short run on a fast host ends within 10 s),
 then streams the bag once, piece after piece, to check that every piece is
 complete, that every per-step topic has one message per step in all and that log
 times never go backwards, within or across pieces.  Prints
-per process the RSS 20 s after start-up, at the end of a warm-up (the first tenth
+per process the RSS 20 s after start-up (or at its last sample, if sooner), at the end of a warm-up (the first tenth
 of the run, at most 10 min of wall time), at the end, and the growth per simulated
 hour after the warm-up (lock-step runs at a steady rate, so wall time maps to
 simulated time through the run's real-time factor).
@@ -82,7 +83,7 @@ def main(argv=None) -> int:
     with open(out / "rss.csv", "w") as csv:        # written as it goes: survives a failed run
         csv.write("wall_s,process,rss_kb\n")
         while run.poll() is None:
-            time.sleep(10)
+            time.sleep(1.0 if time.monotonic() - t0 < 60.0 else 10.0)
             for name, pid in node_pids(scen).items():
                 kb = rss_kb(pid)
                 if kb:
@@ -149,7 +150,7 @@ def main(argv=None) -> int:
     print(f"{'process':<12}{'RSS 20 s [MB]':>15}{'after warm-up':>15}{'end [MB]':>10}"
           f"{'growth after warm-up [MB per sim hour]':>40}")
     for name, s in sorted(samples.items()):
-        first = s[min(2, len(s) - 1)]                 # 20 s after start-up
+        first = next((x for x in s if x[0] >= 20.0), s[-1])     # 20 s after start-up
         warm_wall = min(s[-1][0] / 10.0, 600.0)
         warm = next(x for x in s if x[0] >= warm_wall)
         end = s[-1]
