@@ -124,5 +124,6 @@ def test_recorder_study_measures_every_topic_set(repo, tmp_path):
     base = res["median_rtf"]["none"]
     assert res["overhead_pct"]["all"] == pytest.approx(100 * (base - res["median_rtf"]["all"]) / base)
     assert not res["failed_keys"] and "lockstep" in report(res)
+    assert all(res["kernel_per_step"][w]["ctxt"] > 0 for w in SETS)     # Linux: /proc/stat
     assert (tmp_path / "mp_straight_triangle_1_events_all0" / "straight_triangle.mcap").exists()
     assert not (tmp_path / "mp_straight_triangle_1_events_none0" / "straight_triangle.mcap").exists()

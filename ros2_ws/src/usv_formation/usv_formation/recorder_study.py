@@ -11,7 +11,9 @@ each round, so that each way takes each place in a round in turn):
                leader_pose), which their publishers then do not send
   diagnostics  those diagnostics alone
 Prints each way's median real-time factor and its overhead against `none`'s median,
-100 (none - way) / none. Single runs scatter by ±15-30 % (docs/performance.md): read
+100 (none - way) / none, and per step the machine's context switches (/proc/stat
+`ctxt`) and rescheduling interrupts (/proc/interrupts `RES`: one CPU waking another),
+whole runs start-up included, so compare them between ways, not with a step's messages. Single runs scatter by ±15-30 % (docs/performance.md): read
 the medians, and more rounds for smaller differences.
 """
 from __future__ import annotations
@@ -31,6 +33,22 @@ SETS = {"none": None, "all": "", "lockstep": f"(?!(?:{DIAGNOSTICS})$).*", "diagn
 CASE = "straight_triangle"
 
 
+def kernel_counters() -> dict[str, int]:
+    """The machine's context switches and rescheduling interrupts so far ({} off Linux)."""
+    out = {}
+    try:
+        with open("/proc/stat") as f:
+            out.update({"ctxt": int(line.split()[1]) for line in f if line.startswith("ctxt ")})
+        with open("/proc/interrupts") as f:
+            for line in f:
+                parts = line.split()
+                if parts and parts[0] == "RES:":
+                    out["res"] = sum(int(x) for x in parts[1:] if x.isdigit())
+    except OSError:
+        pass
+    return out
+
+
 def per_step_counts(scenario_path: Path) -> dict[str, int]:
     """How many messages a step brings the recorder, for each way."""
     s = load_scenario(scenario_path)
@@ -41,16 +59,23 @@ def study(repo: Path, rounds: int, duration: float, tmp: Path, attempts: Attempt
     short = _short(repo, CASE, duration, tmp)
     ways = list(SETS)
     runs: dict[str, list] = {w: [] for w in ways}
+    counters: dict[str, list] = {w: [] for w in ways}     # per run: {"ctxt": per step, "res": per step}
+    steps = round(duration / load_scenario(short).control_period)
     for r in range(rounds):
         for w in ways[r % len(ways):] + ways[:r % len(ways)]:
             print(f"  round {r + 1}/{rounds}: {w} ...", file=sys.stderr, flush=True)
             regex = SETS[w]
+            before, failed = kernel_counters(), len(attempts.failures)
             runs[w].append(attempts(f"{w}_{r}", multiprocess_rtf, repo, short, tmp, record=regex is not None,
                                     record_topics=regex or "", tag=f"_{w}{r}", **how))
+            after = kernel_counters() if len(attempts.failures) == failed else {}   # one clean attempt only
+            counters[w].append({k: (after[k] - before[k]) / steps for k in before if k in after})
     med = {w: median(v) for w, v in runs.items()}
     base = med["none"]
+    per_step = {w: {k: median([c.get(k) for c in cs]) for k in ("ctxt", "res")} for w, cs in counters.items()}
     return {"case": CASE, "duration_s": duration, "rounds": rounds, "how": how,
             "per_step_messages": per_step_counts(short), "runs": runs, "median_rtf": med,
+            "kernel_per_step": per_step, "kernel_per_step_runs": counters,
             "overhead_pct": {w: None if base is None or med[w] is None else 100.0 * (base - med[w]) / base
                              for w in ways if w != "none"},
             "failed_attempts": attempts.failures, "failed_keys": attempts.lost}
@@ -59,12 +84,15 @@ def study(repo: Path, rounds: int, duration: float, tmp: Path, attempts: Attempt
 def report(res: dict) -> str:
     lines = [f"recording by topic set: {res['case']}, {res['duration_s']:g} s per run, {res['rounds']} rounds"
              + (f", {res['how']}" if res["how"] else ""),
-             f"{'way':<13}{'messages per step':>18}{'median RTF':>12}{'overhead':>10}   runs"]
+             f"{'way':<13}{'messages per step':>18}{'median RTF':>12}{'overhead':>10}{'ctxt/step':>11}"
+             f"{'RES/step':>10}   runs"]
+    fmt = lambda x, spec: "n/a" if x is None else f"{x:{spec}}"  # noqa: E731
     for w, regex in SETS.items():
-        m, o = res["median_rtf"][w], res["overhead_pct"].get(w)
+        m, o, k = res["median_rtf"][w], res["overhead_pct"].get(w), res["kernel_per_step"][w]
         runs = ", ".join("failed" if x is None else f"{x:.2f}" for x in res["runs"][w])
         lines.append(f"{w:<13}{res['per_step_messages'][w]:>18}{'failed' if m is None else f'{m:.2f}x':>12}"
-                     f"{'' if w == 'none' else ('failed' if o is None else f'{o:.0f} %'):>10}   {runs}")
+                     f"{'' if w == 'none' else ('failed' if o is None else f'{o:.0f} %'):>10}"
+                     f"{fmt(k['ctxt'], '.1f'):>11}{fmt(k['res'], '.2f'):>10}   {runs}")
     if res["failed_keys"]:
         lines.append(f"failed every attempt, no value: {', '.join(res['failed_keys'])}")
     return "\n".join(lines)
