@@ -26,10 +26,11 @@
 # --rt-priority N runs the nodes (not the recorder) under SCHED_FIFO at priority N (1..99,
 # chrt -f N: needs root or CAP_SYS_NICE): a node woken by a message runs at once and is not
 # preempted by its peers' wake-ups mid-step. Its CPU time is capped by the kernel's RT throttling.
-# Exit: 0 done; 1 a node failed; 2 bad input; 3 divergence; 130 interrupted.
+# Exit: 0 done; 1 a node failed (died, or in lock-step missed steps: a degraded run); 2 bad input; 3 divergence;
+# 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
 scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" cpus="" lowlat=false rt_priority=""
 while [ $# -gt 0 ]; do
@@ -251,10 +252,25 @@ if [ ${#failed[@]} -gt 0 ]; then
   printf '[run] error: node stopped before the end: %s\n' "${failed[@]}" >&2
   exit 1
 fi
-python - "$out/metrics.json" <<'PY'
+# the summary; then, in lock-step, if a vessel missed steps (a node alive but silent: zero
+# thrust for it meanwhile), the run is not the graph asked for: exit 1, as for a node that
+# died. In real time a command that ages out is part of the mode (a warning only).
+set +e
+python - "$out/metrics.json" "$realtime" <<'PY'
 import json, sys
 from usv_sim.core.metrics import summary_table
-print(summary_table(json.load(open(sys.argv[1]))))
+m = json.load(open(sys.argv[1]))
+print(summary_table(m))
+missed = sorted(((n, v) for v, n in m.get("missed_steps", {}).items() if n), reverse=True)
+if missed:
+    names = ", ".join(f"{v} {n}" for n, v in missed[:10]) + (", ..." if len(missed) > 10 else "")
+    lockstep = sys.argv[2] != "true"
+    print(f"[run] {'error' if lockstep else 'warning'}: degraded: {len(missed)} vessel(s) missed steps, zero thrust "
+          f"given meanwhile ({names})", file=sys.stderr)
+    sys.exit(1 if lockstep else 0)
 PY
+degraded=$?
+set -e
 [ -n "$rec_pid" ] && ! [[ "$split" =~ ^0*\.?0*$ ]] && bag="${bag%.mcap}_*.mcap (a split bag; read as $bag)"
 echo "[run] wrote $out/metrics.json${rec_pid:+ and $bag}" >&2
+exit "$degraded"

@@ -181,6 +181,31 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     assert not wrong, (wrong, (out / "logs" / "recorder.log").read_text()[-3000:])
 
 
+def test_a_silent_follower_fails_a_lock_step_run(tmp_path, scenario):
+    """A follower alive but silent (SIGSTOP; as a node hung inside Fast DDS) is stepped
+    without, zero thrust, until the end: the run finishes and reports, and exits 1."""
+    scen = scenario(60.0)
+    out = tmp_path / "out"
+    with private_domain() as domain:
+        run = _start_run(scen, out, domain, "--step-timeout", "0.5", "--no-record")
+        try:
+            _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
+            victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
+            assert len(victim) == 1
+            os.kill(victim[0], signal.SIGSTOP)
+            stdout, stderr = run.communicate(timeout=240)
+        finally:
+            os.killpg(run.pid, signal.SIGINT) if run.poll() is None else None
+    assert run.returncode == 1, stderr[-2000:]
+    [line] = [x for x in stderr.splitlines() if x.startswith("[run] error: degraded: ")]
+    assert "vessel(s) missed steps, zero thrust given meanwhile (follower_2 " in line    # the most missed first
+    assert "follower_2" in stdout                             # the summary table still printed
+    m = json.loads((out / "metrics.json").read_text())
+    # under load a peer may miss a step at the stop (as at a kill, above); follower_2 misses the rest
+    assert "follower_2" in m["degraded"] and m["missed_steps"]["follower_2"] > 100
+    assert not _pids(f"__ns:=/follower_2 -p scenario:={scen}")     # the stopped one was killed at the end
+
+
 def test_realtime_stalled_leader_makes_followers_hold_then_recover(tmp_path, scenario):
     scen = scenario(40.0)
     out = tmp_path / "out"
