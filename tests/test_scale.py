@@ -127,3 +127,13 @@ def test_recorder_study_measures_every_topic_set(repo, tmp_path):
     assert all(res["kernel_per_step"][w]["ctxt"] > 0 for w in SETS)     # Linux: /proc/stat
     assert (tmp_path / "mp_straight_triangle_1_events_all0" / "straight_triangle.mcap").exists()
     assert not (tmp_path / "mp_straight_triangle_1_events_none0" / "straight_triangle.mcap").exists()
+
+
+@pytest.mark.parametrize("args, expect", [(["--rounds", "0"], "--rounds must be >= 1, got 0"),
+                                          (["--duration", "-1"], "--duration must be in (0, 3600] sim seconds"),
+                                          (["--rt-priority", "100"], "--rt-priority must be in 1..99 (0: off), got 100")])
+def test_recorder_study_refuses_bad_arguments(args, expect, capsys):
+    from usv_formation.recorder_study import main
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 2 and expect in capsys.readouterr().err

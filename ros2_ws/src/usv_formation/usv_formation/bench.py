@@ -136,8 +136,8 @@ RETRIES = 1             # a measurement that fails is run this many times more b
 class Attempts:
     """Runs one measurement, again if it fails, and keeps every failure.
 
-    A failure is a RuntimeError from a runner: a node that exited early, or a run stopped
-    after RUN_TIMEOUT_S. The start-up hang in Fast DDS's shared-memory transport
+    A failure is a RuntimeError from a runner: a node that exited early, a degraded run (a
+    vessel missed steps), or a run stopped after RUN_TIMEOUT_S. The start-up hang in Fast DDS's shared-memory transport
     (docs/reliability.md) is rare and independent from run to run, so a second attempt
     usually gives the number; a bench of half an hour should not lose all of it to one
     run. A measurement that fails every time is None."""
@@ -157,7 +157,6 @@ class Attempts:
                 print(f"  {key}: attempt {attempt} failed ({first}): {again}", file=sys.stderr, flush=True)
         self.lost.append(key)
         return None
-
 
 
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
@@ -212,7 +211,8 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     missed = json.loads(metrics.read_text()).get("missed_steps", {}) if metrics.exists() else {}
     if any(missed.values()):
         # a vessel the simulator stepped without (zero thrust): seen with nodes hung at start-up
-        # in Fast DDS (docs/reliability.md); the graph that ran was not the one asked for
+        # in Fast DDS (docs/reliability.md); the graph that ran was not the one asked for.
+        # run_scenario.sh exits 1 for it in lock-step since; this holds whatever the script does
         worst = sorted(((n, k) for k, n in missed.items() if n), reverse=True)
         raise RuntimeError(f"run_scenario.sh {scenario_path}: degraded, {len(worst)} vessels missed steps ("
                            + ", ".join(f"{k} {n}" for n, k in worst[:5]) + (", ..." if len(worst) > 5 else "")

@@ -13,8 +13,9 @@ each round, so that each way takes each place in a round in turn):
 Prints each way's median real-time factor and its overhead against `none`'s median,
 100 (none - way) / none, and per step the machine's context switches (/proc/stat
 `ctxt`) and rescheduling interrupts (/proc/interrupts `RES`: one CPU waking another),
-whole runs start-up included, so compare them between ways, not with a step's messages. Single runs scatter by ±15-30 % (docs/performance.md): read
-the medians, and more rounds for smaller differences.
+whole runs start-up included, so compare them between ways, not with a step's
+messages. Single runs scatter by ±15-30 % (docs/performance.md): read the medians, and
+run more rounds for smaller differences.
 """
 from __future__ import annotations
 
@@ -87,7 +88,7 @@ def report(res: dict) -> str:
              f"{'way':<13}{'messages per step':>18}{'median RTF':>12}{'overhead':>10}{'ctxt/step':>11}"
              f"{'RES/step':>10}   runs"]
     fmt = lambda x, spec: "n/a" if x is None else f"{x:{spec}}"  # noqa: E731
-    for w, regex in SETS.items():
+    for w in SETS:
         m, o, k = res["median_rtf"][w], res["overhead_pct"].get(w), res["kernel_per_step"][w]
         runs = ", ".join("failed" if x is None else f"{x:.2f}" for x in res["runs"][w])
         lines.append(f"{w:<13}{res['per_step_messages'][w]:>18}{'failed' if m is None else f'{m:.2f}x':>12}"
@@ -107,8 +108,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
     args = ap.parse_args(argv)
-    if args.rounds < 1 or not args.duration > 0:
-        ap.error(f"--rounds must be >= 1 and --duration > 0, got {args.rounds} and {args.duration:g}")
+    if args.rounds < 1:
+        ap.error(f"--rounds must be >= 1, got {args.rounds}")
+    if not 0 < args.duration <= 3600:
+        ap.error(f"--duration must be in (0, 3600] sim seconds, got {args.duration:g}")
+    if not 0 <= args.rt_priority <= 99:
+        ap.error(f"--rt-priority must be in 1..99 (0: off), got {args.rt_priority}")
     how = {k: v for k, v in (("low_latency", args.low_latency), ("rt_priority", args.rt_priority)) if v}
     with tempfile.TemporaryDirectory(prefix="usv_recorder_study_") as d:
         res = study(Path(args.repo).resolve(), args.rounds, args.duration, Path(d), Attempts(), **how)
