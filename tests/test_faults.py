@@ -184,15 +184,17 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
 def test_a_silent_follower_fails_a_lock_step_run(tmp_path, scenario):
     """A follower alive but silent (SIGSTOP; as a node hung inside Fast DDS) is stepped
     without, zero thrust, until the end: the run finishes and reports, and exits 1."""
-    scen = scenario(60.0)
+    scen = scenario(20.0)
     out = tmp_path / "out"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain, "--step-timeout", "0.5", "--no-record")
+        run = _start_run(scen, out, domain, "--step-timeout", "0.5", "--startup-timeout", "3", "--no-record")
         try:
-            _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
-            victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
-            assert len(victim) == 1
-            os.kill(victim[0], signal.SIGSTOP)
+            # stopped as soon as it runs: before its first answer, or soon after (the run
+            # cannot end before the start-up or the step timeout has passed for it)
+            pattern = f"__ns:=/follower_2 -p scenario:={scen}"
+            _wait_for(pattern)
+            [victim] = _pids(pattern)
+            os.kill(victim, signal.SIGSTOP)
             stdout, stderr = run.communicate(timeout=240)
         finally:
             os.killpg(run.pid, signal.SIGINT) if run.poll() is None else None
@@ -202,7 +204,7 @@ def test_a_silent_follower_fails_a_lock_step_run(tmp_path, scenario):
     assert "follower_2" in stdout                             # the summary table still printed
     m = json.loads((out / "metrics.json").read_text())
     # under load a peer may miss a step at the stop (as at a kill, above); follower_2 misses the rest
-    assert "follower_2" in m["degraded"] and m["missed_steps"]["follower_2"] > 100
+    assert "follower_2" in m["degraded"] and m["missed_steps"]["follower_2"] > 1000
     assert not _pids(f"__ns:=/follower_2 -p scenario:={scen}")     # the stopped one was killed at the end
 
 
