@@ -4,6 +4,7 @@
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
 #                           [--recorder-nice idle|N] [--record-topics REGEX] [--cpus LIST] [--low-latency] [--rt-priority N]
+#                           [--transport shm|udp]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C (they end with it even if it is killed); writes DIR/metrics.json and prints the summary.
@@ -26,13 +27,16 @@
 # --rt-priority N runs the nodes (not the recorder) under SCHED_FIFO at priority N (1..99,
 # chrt -f N: needs root or CAP_SYS_NICE): a node woken by a message runs at once and is not
 # preempted by its peers' wake-ups mid-step. Its CPU time is capped by the kernel's RT throttling.
+# --transport udp: every message over UDP on 127.0.0.1 instead of shared memory (scripts/fastdds_udp.xml):
+# slower for the paper's 3 vessels, much faster for many followers one process each, and free
+# of the shared-memory start-up hang (docs/reliability.md). At most 120 processes.
 # Exit: 0 done; 1 a node failed (died, or in lock-step missed steps: a degraded run); 2 bad input; 3 divergence;
 # 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,34p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" cpus="" lowlat=false rt_priority=""
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" transport=shm cpus="" lowlat=false rt_priority=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -51,6 +55,7 @@ while [ $# -gt 0 ]; do
     --split-bag) [ $# -ge 2 ] || usage; split="$2"; shift 2 ;;
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     --record-topics) [ $# -ge 2 ] || usage; record_topics="$2"; shift 2 ;;
+    --transport) [ $# -ge 2 ] || usage; transport="$2"; shift 2 ;;
     --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
     --low-latency) lowlat=true; shift ;;
     --rt-priority) [ $# -ge 2 ] || usage; rt_priority="$2"; shift 2 ;;
@@ -61,6 +66,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
+case "$transport" in shm|udp) ;; *) echo "error: --transport must be shm or udp, got '$transport'" >&2; exit 2 ;; esac
 if [ "$recorder_nice" = idle ]; then
   if command -v chrt >/dev/null && chrt -i 0 true 2>/dev/null; then recorder_prio=(chrt -i 0)
   else echo "[run] no chrt -i (util-linux): the recorder runs at nice 19, not SCHED_IDLE" >&2; recorder_prio=(nice -n 19); fi
@@ -120,6 +126,16 @@ rm -f "$out/metrics.json"
 
 [ -n "${ROS_DOMAIN_ID:-}" ] || take_free_domain || exit 1
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+if [ "$transport" = udp ]; then
+  # one participant per process: the simulator, the leader, the followers' processes, the recorder
+  n_proc=$(echo "$info" | awk '$2 == "follower"' | wc -l)          # one process per follower
+  if $group || $fleet; then n_proc=1; fi
+  $fleet_leader || n_proc=$((n_proc + 1))                            # the leader
+  $record && n_proc=$((n_proc + 1))                                  # the recorder
+  n_proc=$((n_proc + 1))                                             # the simulator
+  [ "$n_proc" -le 120 ] || { echo "error: --transport udp: $n_proc processes, more than the 120 its discovery reaches (scripts/fastdds_udp.xml): use --group-followers or --fleet" >&2; exit 2; }
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$HERE/fastdds_udp.xml" ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+fi
 
 if $inprocess; then
   $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
@@ -182,7 +198,7 @@ if $lowlat; then
   grep -q '^holding' "$out/logs/cpu_latency.log" 2>/dev/null \
     || { cat "$out/logs/cpu_latency.log" >&2; echo "error: --low-latency: could not hold the CPUs awake" >&2; exit 2; }
 fi
-echo "[run] scenario $name, domain $ROS_DOMAIN_ID, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
+echo "[run] scenario $name, domain $ROS_DOMAIN_ID, transport $transport, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
 lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
 rec_pid="" wait_rec=false
 if $record; then

@@ -77,6 +77,44 @@ def test_bad_record_topics_start_nothing(repo, tmp_path, args, expect):
     assert not any((tmp_path / "o").rglob("*.log")) and not _no_orphans()
 
 
+@pytest.mark.parametrize("transport", ["shm", "udp"])
+def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path, line_path, transport):
+    """--transport udp: the same numbers as the headless run, the bag whole, and no Fast DDS
+    shared-memory file for the run's domain (ports 7400 + 250 d ... + 249) while it runs;
+    the default (shm) run beside it shows that the watch sees them."""
+    import re
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 3.0\n")
+    out = tmp_path / "out"
+    run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-lvtd", "--transport", transport,
+                            "--out", str(out)], cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = set()
+    while run.poll() is None:                  # the files live as long as the run's participants
+        seen |= {f.name for f in Path("/dev/shm").iterdir() if f.name.startswith(("fastrtps_port", "fast_datasharing"))}
+        time.sleep(0.05)
+    stdout, stderr = run.communicate()
+    assert run.returncode == 0, stderr[-3000:]
+    domain = int(re.search(rf"domain (\d+), transport {transport}", stderr).group(1))
+    assert_same_metrics(json.loads((out / "metrics.json").read_text()),
+                        run_headless(load_scenario(p), lvtd=False).metrics)
+    assert read_bag(out / "straight_triangle_nolvtd.mcap").complete
+    ours = {n for n in seen if n.startswith("fast_datasharing")
+            or 0 <= int(re.match(r"fastrtps_port(\d+)", n).group(1)) - (7400 + 250 * domain) < 250}
+    assert bool(ours) == (transport == "shm"), sorted(ours)[:5]
+
+
+@pytest.mark.parametrize("followers, args, expect", [
+    (2, ["--transport", "tcp"], "error: --transport must be shm or udp, got 'tcp'"),
+    (118, ["--transport", "udp"], "error: --transport udp: 121 processes, more than the 120 its discovery reaches"),
+])
+def test_bad_transport_starts_nothing(repo, tmp_path, followers, args, expect):
+    from usv_formation.bench import followers_scenario
+    scen = followers_scenario(repo, followers, 1.0, tmp_path)
+    r = _run(repo, scen, "--out", tmp_path / "o", *args)
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith(expect), r.stderr
+    assert not any((tmp_path / "o").rglob("*.log")) and not _no_orphans()
+
+
 def test_bad_scenario_starts_nothing(repo, tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("name: x\nduration: -1\n")

@@ -16,6 +16,8 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                median of PAIRS alternating recorded and unrecorded runs)
   followers_N_rtf              N followers abreast on case 2's line, multi-process, with the peak
                                resident memory per process (followers_N_rss_mb)
+  followers_N_udp_rtf          the same over UDP instead of shared memory (--transport udp), with
+                               its memory (followers_N_udp_rss_mb)
   followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
                                with its memory (followers_N_grouped_rss_mb)
   followers_N_fleet_rtf        the same with one fleet node steering every follower (--fleet),
@@ -82,8 +84,8 @@ TIER_VARIANTS = {"lockstep_multiprocess_{}_rtf": dict(record=True), "lockstep_mu
                  "lockstep_grouped_{}_rtf": dict(group=True), "lockstep_fleet_leader_{}_rtf": dict(fleet="leader")}
 FOLLOWERS = (2, 5, 10, 20, 50)
 # how the followers run: (key infix, label, run_scenario.sh flags)
-WAYS = (("", "one process each", {}), ("_grouped", "in one process", {"group": True}),
-        ("_fleet", "one fleet node", {"fleet": True}))
+WAYS = (("", "one process each", {}), ("_udp", "one process each, over UDP", {"transport": "udp"}),
+        ("_grouped", "in one process", {"group": True}), ("_fleet", "one fleet node", {"fleet": True}))
 
 
 def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
@@ -162,9 +164,9 @@ class Attempts:
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
                      cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
-                     timeout_s: float | None = None, record_topics: str = "") -> float:
+                     timeout_s: float | None = None, record_topics: str = "", transport: str = "") -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader;
-    record_topics: --record-topics);
+    record_topics: --record-topics; transport: --transport);
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
     from .soak import node_pids, rss_kb
@@ -178,6 +180,7 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     cmd += ["--low-latency"] if low_latency else []
     cmd += ["--rt-priority", str(rt_priority)] if rt_priority else []
     cmd += ["--record-topics", record_topics] if record_topics else []
+    cmd += ["--transport", transport] if transport else []
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
@@ -453,14 +456,16 @@ def report(res: dict, duration: float) -> str:
                      + "; two processes (--fleet-leader) " + per_case(f"lockstep_fleet_leader_{tier}_rtf")
                      + f"; ceiling {num(res[f'lockstep_ceiling_{tier}_rtf'])} "
                      f"({num(res[f'lockstep_ceiling_{tier}_ms_per_step'], '.2f', ' ms')} per step)")
-    lines += ["", f"{'':>10}{'one process per follower':^48}{'all followers in one process':^33}{'one fleet node':^26}",
-              f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}"
+    lines += ["", f"{'':>10}{'one process per follower':^48}{'over UDP':^9}{'all followers in one process':^33}"
+              f"{'one fleet node':^26}",
+              f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}{'RTF':>9}"
               f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}{'RTF':>9}{'RSS sim':>9}{'RSS fleet':>11}"]
     mb = lambda x: num(x, ".0f", "") if x is not None else "n/a"  # noqa: E731
     for n in FOLLOWERS:
         r, g, fl = (res[f"followers_{n}{way}_rss_mb"] or {} for way in ("", "_grouped", "_fleet"))
         lines.append(f"{n:>10}{num(res[f'followers_{n}_rtf'], '.2f'):>9}{mb(r.get('simulator')):>14}"
                      f"{mb(r.get('leader')):>12}{mb(r.get('follower_mean')):>13}"
+                     f"{(num(res[f'followers_{n}_udp_rtf'], '.2f') if f'followers_{n}_udp_rtf' in res else 'n/a'):>9}"
                      f"{num(res[f'followers_{n}_grouped_rtf'], '.2f'):>9}{mb(g.get('simulator')):>9}"
                      f"{mb(g.get('followers')):>15}{num(res[f'followers_{n}_fleet_rtf'], '.2f'):>9}"
                      f"{mb(fl.get('simulator')):>9}{mb(fl.get('fleet')):>11}")
