@@ -274,12 +274,12 @@ fi
 set +e
 python - "$out/metrics.json" "$realtime" <<'PY'
 import json, sys
-from usv_sim.core.metrics import summary_table
+from usv_sim.core.metrics import most_missed, summary_table
 m = json.load(open(sys.argv[1]))
 print(summary_table(m))
-missed = sorted(((n, v) for v, n in m.get("missed_steps", {}).items() if n), reverse=True)
+missed = most_missed(m)
 if missed:
-    names = ", ".join(f"{v} {n}" for n, v in missed[:10]) + (", ..." if len(missed) > 10 else "")
+    names = ", ".join(f"{v} {n}" for v, n in missed[:10]) + (", ..." if len(missed) > 10 else "")
     lockstep = sys.argv[2] != "true"
     print(f"[run] {'error' if lockstep else 'warning'}: degraded: {len(missed)} vessel(s) missed steps, zero thrust "
           f"given meanwhile ({names})", file=sys.stderr)

@@ -65,6 +65,7 @@ from pathlib import Path
 
 from usv_sim import cpu_latency
 from usv_sim.core import native
+from usv_sim.core.metrics import most_missed
 from usv_sim.core.scenario import load_scenario
 
 from . import chain_probe
@@ -211,14 +212,13 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     if rss is not None:
         rss.update({k: max(v) / 1024 for k, v in samples.items()})
     metrics = out / "metrics.json"
-    missed = json.loads(metrics.read_text()).get("missed_steps", {}) if metrics.exists() else {}
-    if any(missed.values()):
+    worst = most_missed(json.loads(metrics.read_text())) if metrics.exists() else []
+    if worst:
         # a vessel the simulator stepped without (zero thrust): seen with nodes hung at start-up
         # in Fast DDS (docs/reliability.md); the graph that ran was not the one asked for.
         # run_scenario.sh exits 1 for it in lock-step since; this holds whatever the script does
-        worst = sorted(((n, k) for k, n in missed.items() if n), reverse=True)
         raise RuntimeError(f"run_scenario.sh {scenario_path}: degraded, {len(worst)} vessels missed steps ("
-                           + ", ".join(f"{k} {n}" for n, k in worst[:5]) + (", ..." if len(worst) > 5 else "")
+                           + ", ".join(f"{k} {n}" for k, n in worst[:5]) + (", ..." if len(worst) > 5 else "")
                            + f"): not a measurement of the whole graph; logs in {out}")
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
 
@@ -411,6 +411,10 @@ def num(v: float | None, spec: str = ".1f", unit: str = "x") -> str:
 
 def report(res: dict, duration: float) -> str:
     """The bench's table and summary lines (res: measure()'s result, or its JSON)."""
+    def cell(key: str, spec: str = ".1f", unit: str = "x") -> str:
+        """num() of res[key]; "n/a" for a key that a JSON from before it lacks."""
+        return num(res[key], spec, unit) if key in res else "n/a"
+
     lines = [f"real-time factors ({duration:g} s of simulated time per run, 100 Hz control, 3 USVs, "
              f"{os.cpu_count()} cores)",
              f"{'runner':<46}{'circle_parallel':>17}{'straight_triangle':>19}"]
@@ -421,14 +425,12 @@ def report(res: dict, duration: float) -> str:
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
             ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
-    cell = lambda key: num(res[key]) if key in res else "n/a"  # noqa: E731 (n/a: a JSON from before the key)
     for label, key in rows:
         lines.append(f"{label:<46}{cell(key.format(CASES[0])):>17} {cell(key.format(CASES[1])):>18}")
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
               f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
               f"{num(res['lockstep_multiprocess_rtf'], unit='')} (not recorded "
-              + (num(res["lockstep_multiprocess_unrecorded_events_rtf"], unit="")
-                 if "lockstep_multiprocess_unrecorded_events_rtf" in res else "n/a") + ")"]
+              f"{cell('lockstep_multiprocess_unrecorded_events_rtf', unit='')})"]
     lines += ["", f"ceiling, the same graph's messages with empty callbacks: {num(res['lockstep_ceiling_rtf'])} "
               f"({num(res['lockstep_ceiling_ms_per_step'], '.2f', ' ms')} per step); with message objects "
               f"{num(res['lockstep_ceiling_typed_rtf'])} ({num(res['lockstep_ceiling_typed_ms_per_step'], '.2f', ' ms')}"
@@ -465,7 +467,7 @@ def report(res: dict, duration: float) -> str:
         r, g, fl = (res[f"followers_{n}{way}_rss_mb"] or {} for way in ("", "_grouped", "_fleet"))
         lines.append(f"{n:>10}{num(res[f'followers_{n}_rtf'], '.2f'):>9}{mb(r.get('simulator')):>14}"
                      f"{mb(r.get('leader')):>12}{mb(r.get('follower_mean')):>13}"
-                     f"{(num(res[f'followers_{n}_udp_rtf'], '.2f') if f'followers_{n}_udp_rtf' in res else 'n/a'):>9}"
+                     f"{cell(f'followers_{n}_udp_rtf', '.2f'):>9}"
                      f"{num(res[f'followers_{n}_grouped_rtf'], '.2f'):>9}{mb(g.get('simulator')):>9}"
                      f"{mb(g.get('followers')):>15}{num(res[f'followers_{n}_fleet_rtf'], '.2f'):>9}"
                      f"{mb(fl.get('simulator')):>9}{mb(fl.get('fleet')):>11}")

@@ -50,9 +50,8 @@ def kernel_counters() -> dict[str, int]:
     return out
 
 
-def per_step_counts(scenario_path: Path) -> dict[str, int]:
-    """How many messages a step brings the recorder, for each way."""
-    s = load_scenario(scenario_path)
+def per_step_counts(s) -> dict[str, int]:
+    """How many messages a step of scenario `s` brings the recorder, for each way."""
     return {way: 0 if regex is None else len(selected_topics(s, regex)[1]) for way, regex in SETS.items()}
 
 
@@ -61,7 +60,8 @@ def study(repo: Path, rounds: int, duration: float, tmp: Path, attempts: Attempt
     ways = list(SETS)
     runs: dict[str, list] = {w: [] for w in ways}
     counters: dict[str, list] = {w: [] for w in ways}     # per run: {"ctxt": per step, "res": per step}
-    steps = round(duration / load_scenario(short).control_period)
+    scenario = load_scenario(short)
+    steps = round(duration / scenario.control_period)
     for r in range(rounds):
         for w in ways[r % len(ways):] + ways[:r % len(ways)]:
             print(f"  round {r + 1}/{rounds}: {w} ...", file=sys.stderr, flush=True)
@@ -75,7 +75,7 @@ def study(repo: Path, rounds: int, duration: float, tmp: Path, attempts: Attempt
     base = med["none"]
     per_step = {w: {k: median([c.get(k) for c in cs]) for k in ("ctxt", "res")} for w, cs in counters.items()}
     return {"case": CASE, "duration_s": duration, "rounds": rounds, "how": how,
-            "per_step_messages": per_step_counts(short), "runs": runs, "median_rtf": med,
+            "per_step_messages": per_step_counts(scenario), "runs": runs, "median_rtf": med,
             "kernel_per_step": per_step, "kernel_per_step_runs": counters,
             "overhead_pct": {w: None if base is None or med[w] is None else 100.0 * (base - med[w]) / base
                              for w in ways if w != "none"},

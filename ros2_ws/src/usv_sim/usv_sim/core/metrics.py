@@ -102,6 +102,12 @@ def write_metrics(metrics: dict, path: str | Path) -> None:
     Path(path).write_text(json.dumps(metrics, indent=2) + "\n")
 
 
+def most_missed(metrics: dict) -> list[tuple[str, int]]:
+    """(vessel, missed steps) of every vessel that missed any, the most first (a degraded run)."""
+    return [(name, n) for n, name in sorted(((n, name) for name, n in metrics.get("missed_steps", {}).items() if n),
+                                             reverse=True)]
+
+
 def summary_table(metrics: dict) -> str:
     """A short text table of a metrics dict, one row per vessel plus the formation."""
     head = f"{'vessel':<14}{'role':<10}{'settle [s]':>11}{'rms [m]':>10}{'max [m]':>10}{'final [m]':>10}" \
