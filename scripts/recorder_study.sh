@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # What recording costs, by the set of topics recorded (interleaved runs of case 2):
 #   scripts/recorder_study.sh [--rounds N] [--duration S] [--low-latency] [--rt-priority N] [--json FILE]
+#   scripts/recorder_study.sh --report FILE       # the report of an earlier --json FILE
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 cd "$ROOT"

@@ -4,7 +4,7 @@
 #                           [--executor events|single] [--step-timeout S] [--startup-timeout S]
 #                           [--in-process] [--group-followers] [--fleet] [--fleet-leader] [--no-record] [--split-bag S]
 #                           [--recorder-nice idle|N] [--record-topics REGEX] [--cpus LIST] [--low-latency] [--rt-priority N]
-#                           [--transport shm|udp]
+#                           [--transport auto|shm|udp] [--progress-period S]
 # Starts the simulator, the leader and one process per follower, with localhost-only
 # discovery and a free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set); shows progress; stops
 # every process on exit or Ctrl-C (they end with it even if it is killed); writes DIR/metrics.json and prints the summary.
@@ -28,15 +28,17 @@
 # chrt -f N: needs root or CAP_SYS_NICE): a node woken by a message runs at once and is not
 # preempted by its peers' wake-ups mid-step. Its CPU time is capped by the kernel's RT throttling.
 # --transport udp: every message over UDP on 127.0.0.1 instead of shared memory (scripts/fastdds_udp.xml):
-# slower for the paper's 3 vessels, much faster for many followers one process each, and free
-# of the shared-memory start-up hang (docs/reliability.md). At most 120 processes.
+# a little slower for a few processes, as fast from about 10 followers one process each, and
+# free of the shared-memory start-up hang that strikes 50 of them (docs/reliability.md). At most
+# 120 processes. auto (the default): shared memory for up to 20 processes, UDP for more.
+# --progress-period S: wall seconds between the simulator's progress lines (default 5; 0 = none).
 # Exit: 0 done; 1 a node failed (died, or in lock-step missed steps: a degraded run); 2 bad input; 3 divergence;
 # 130 interrupted.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-usage() { sed -n '2,34p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
-scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" transport=shm cpus="" lowlat=false rt_priority=""
+scenario="" lvtd_args=() out="" realtime=false rate=1.0 executor=events step_timeout=2.0 startup_timeout=30.0 inprocess=false record=true group=false split=0.0 fleet=false fleet_leader=false recorder_nice=10 record_topics="" transport=auto progress=5.0 cpus="" lowlat=false rt_priority=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-lvtd) lvtd_args=(-p lvtd:=false); shift ;;
@@ -56,6 +58,7 @@ while [ $# -gt 0 ]; do
     --recorder-nice) [ $# -ge 2 ] || usage; recorder_nice="$2"; shift 2 ;;
     --record-topics) [ $# -ge 2 ] || usage; record_topics="$2"; shift 2 ;;
     --transport) [ $# -ge 2 ] || usage; transport="$2"; shift 2 ;;
+    --progress-period) [ $# -ge 2 ] || usage; progress="$2"; shift 2 ;;
     --cpus) [ $# -ge 2 ] || usage; cpus="$2"; shift 2 ;;
     --low-latency) lowlat=true; shift ;;
     --rt-priority) [ $# -ge 2 ] || usage; rt_priority="$2"; shift 2 ;;
@@ -66,7 +69,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "error: no scenario file given" >&2; usage; }
 case "$executor" in single|events) ;; *) echo "error: --executor must be single or events, got '$executor'" >&2; exit 2 ;; esac
-case "$transport" in shm|udp) ;; *) echo "error: --transport must be shm or udp, got '$transport'" >&2; exit 2 ;; esac
+case "$transport" in auto|shm|udp) ;; *) echo "error: --transport must be auto, shm or udp, got '$transport'" >&2; exit 2 ;; esac
 if [ "$recorder_nice" = idle ]; then
   if command -v chrt >/dev/null && chrt -i 0 true 2>/dev/null; then recorder_prio=(chrt -i 0)
   else echo "[run] no chrt -i (util-linux): the recorder runs at nice 19, not SCHED_IDLE" >&2; recorder_prio=(nice -n 19); fi
@@ -102,6 +105,9 @@ rate=$(as_double --realtime "$rate") || exit 2
 step_timeout=$(as_double --step-timeout "$step_timeout") || exit 2
 startup_timeout=$(as_double --startup-timeout "$startup_timeout") || exit 2
 split=$(as_double --split-bag "$split") || exit 2
+progress=$(as_double --progress-period "$progress") || exit 2
+awk -v s="$progress" 'BEGIN { exit !(s <= 3600) }' \
+  || { echo "error: --progress-period must be at most 3600 s, got '$progress'" >&2; exit 2; }
 source "$HERE/env.sh"
 source "$HERE/domain.sh"
 unset USV_PARENT_PID            # set below, for the nodes this script starts (not for --in-process)
@@ -126,17 +132,27 @@ rm -f "$out/metrics.json"
 
 [ -n "${ROS_DOMAIN_ID:-}" ] || take_free_domain || exit 1
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-if [ "$transport" = udp ]; then
-  # one participant per process: the simulator, the leader, the followers' processes, the recorder
+# one DDS participant per process: the simulator, the leader, the followers' processes, the recorder
+if $inprocess; then n_proc=1
+else
   n_proc=$(echo "$info" | awk '$2 == "follower"' | wc -l)          # one process per follower
   if $group || $fleet; then n_proc=1; fi
   $fleet_leader || n_proc=$((n_proc + 1))                            # the leader
   $record && n_proc=$((n_proc + 1))                                  # the recorder
   n_proc=$((n_proc + 1))                                             # the simulator
+fi
+transport_why=""
+if [ "$transport" = auto ]; then
+  # shared memory is a little faster for a few processes; with many, it has hung at start-up
+  # (Fast DDS #6485, docs/reliability.md), and UDP is as fast from about 10 followers on
+  if [ "$n_proc" -gt 20 ]; then transport=udp; else transport=shm; fi
+  transport_why=" (auto: $n_proc processes)"
+  [ "$n_proc" -le 120 ] || { echo "error: $n_proc processes: more than the 120 that UDP discovery reaches (scripts/fastdds_udp.xml), and shared memory hangs with many (docs/reliability.md): use --group-followers or --fleet, or choose --transport shm" >&2; exit 2; }
+fi
+if [ "$transport" = udp ]; then
   [ "$n_proc" -le 120 ] || { echo "error: --transport udp: $n_proc processes, more than the 120 its discovery reaches (scripts/fastdds_udp.xml): use --group-followers or --fleet" >&2; exit 2; }
   export FASTRTPS_DEFAULT_PROFILES_FILE="$HERE/fastdds_udp.xml" ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 fi
-
 if $inprocess; then
   $realtime && { echo "error: --in-process runs lock-step only" >&2; exit 2; }
   $lowlat && { echo "error: --low-latency is for runs across processes, not --in-process" >&2; exit 2; }
@@ -198,7 +214,7 @@ if $lowlat; then
   grep -q '^holding' "$out/logs/cpu_latency.log" 2>/dev/null \
     || { cat "$out/logs/cpu_latency.log" >&2; echo "error: --low-latency: could not hold the CPUs awake" >&2; exit 2; }
 fi
-echo "[run] scenario $name, domain $ROS_DOMAIN_ID, transport $transport, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
+echo "[run] scenario $name, domain $ROS_DOMAIN_ID, transport $transport$transport_why, executor $executor, $( $realtime && echo "real time x$rate" || echo lock-step ); logs in $out/logs" >&2
 lockstep_p=(-p lockstep:=true); $realtime && lockstep_p=(-p lockstep:=false)
 rec_pid="" wait_rec=false
 if $record; then
@@ -230,7 +246,7 @@ fi
 sim_lvtd=(); [ ${#lvtd_args[@]} -gt 0 ] && sim_lvtd=("${lvtd_args[@]}")
 "${node_wrap[@]}" "$bin_sim" --executor "$executor" --ros-args -p scenario:="$scenario" "${sim_lvtd[@]}" \
   -p metrics_path:="$out/metrics.json" -p realtime:=$realtime -p rate:="$rate" \
-  -p step_timeout_s:="$step_timeout" -p startup_timeout_s:="$startup_timeout" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
+  -p step_timeout_s:="$step_timeout" -p startup_timeout_s:="$startup_timeout" -p progress_period_s:="$progress" -p wait_for_recorder:=$wait_rec > >(tee "$out/logs/simulator.log" >&2) 2>&1 &
 sim_pid=$!
 pids+=($sim_pid); names+=(simulator); echo "$sim_pid" >> "$pidfile"
 

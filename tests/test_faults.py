@@ -63,9 +63,10 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
     scen = scenario(60.0)
     out = tmp_path / "out"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain, "--step-timeout", "2.0")
+        # a progress line every 0.1 s: stepping, and the 60 s run still far from its end
+        run = _start_run(scen, out, domain, "--step-timeout", "2.0", "--progress-period", "0.1")
         try:
-            _wait_log(out / "logs" / "simulator.log", "real-time factor")      # stepping
+            _wait_log(out / "logs" / "simulator.log", "real-time factor")
             victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
             simulator = _pids(f"lib/usv_sim/simulator .*scenario:={scen}")
             assert len(victim) == 1 and len(simulator) == 1

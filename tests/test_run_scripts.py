@@ -29,12 +29,13 @@ def _no_orphans():
 def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 6.0\n")
-    r = _run(repo, p, "--no-lvtd", "--out", tmp_path / "out")
+    r = _run(repo, p, "--no-lvtd", "--out", tmp_path / "out", "--progress-period", "0.1")
     assert r.returncode == 0, r.stderr[-3000:]
     ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
     assert "follower_2" in r.stdout                    # the summary table
-    assert "real-time factor" in r.stderr or "done:" in r.stderr
+    assert "real-time factor" in r.stderr and "done:" in r.stderr     # progress every 0.1 s, then the end
+    assert ", transport shm (auto: 5 processes), " in r.stderr        # the simulator, 3 controllers, the recorder
     assert "Killed" not in r.stderr and "run_scenario.sh: line" not in r.stderr   # no word from bash on its jobs
     for node in ("simulator", "leader", "follower_1", "follower_2", "recorder"):
         assert (tmp_path / "out" / "logs" / f"{node}.log").exists()
@@ -59,6 +60,8 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     (["scenarios/straight_triangle.yaml", "--rt-priority", "0"], "--rt-priority must be an integer in 1..99, got '0'"),
     (["scenarios/straight_triangle.yaml", "--rt-priority", "100"], "--rt-priority must be an integer in 1..99, got '100'"),
     (["scenarios/straight_triangle.yaml", "--rt-priority", "high"], "--rt-priority must be an integer in 1..99, got 'high'"),
+    (["scenarios/straight_triangle.yaml", "--progress-period", "soon"], "--progress-period must be a positive number, got 'soon'"),
+    (["scenarios/straight_triangle.yaml", "--progress-period", "3601"], "--progress-period must be at most 3600 s, got '3601.0'"),
 ])
 def test_bad_arguments(repo, args, expect):
     r = _run(repo, *args)
@@ -104,8 +107,9 @@ def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path
 
 
 @pytest.mark.parametrize("followers, args, expect", [
-    (2, ["--transport", "tcp"], "error: --transport must be shm or udp, got 'tcp'"),
+    (2, ["--transport", "tcp"], "error: --transport must be auto, shm or udp, got 'tcp'"),
     (118, ["--transport", "udp"], "error: --transport udp: 121 processes, more than the 120 its discovery reaches"),
+    (118, [], "error: 121 processes: more than the 120 that UDP discovery reaches"),      # auto
 ])
 def test_bad_transport_starts_nothing(repo, tmp_path, followers, args, expect):
     from usv_formation.bench import followers_scenario
@@ -113,6 +117,21 @@ def test_bad_transport_starts_nothing(repo, tmp_path, followers, args, expect):
     r = _run(repo, scen, "--out", tmp_path / "o", *args)
     assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith(expect), r.stderr
     assert not any((tmp_path / "o").rglob("*.log")) and not _no_orphans()
+
+
+def test_auto_transport_takes_udp_above_twenty_processes(repo, tmp_path):
+    """The default transport: 19 followers one process each, recorded, is 22 processes, so
+    UDP (the 3-vessel runs above, 5 processes, take shared memory); the run equals the
+    headless one and its bag is whole."""
+    from usv_formation.bench import followers_scenario
+    scen = followers_scenario(repo, 19, 0.5, tmp_path)
+    out = tmp_path / "out"
+    r = _run(repo, scen, "--out", out, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert ", transport udp (auto: 22 processes), " in r.stderr
+    assert_same_metrics(json.loads((out / "metrics.json").read_text()), run_headless(load_scenario(scen)).metrics)
+    assert read_bag(next(out.glob("*.mcap"))).complete
+    assert not _no_orphans()
 
 
 def test_bad_scenario_starts_nothing(repo, tmp_path):
@@ -436,7 +455,7 @@ FLAKY_RUN = """#!/bin/bash
 # a run_scenario.sh that fails the first N times it is called, then reports 5x
 while [ $# -gt 0 ]; do [ "$1" = --out ] && out="$2"; shift; done
 calls=$(( $(cat "$out.calls" 2>/dev/null || echo 0) + 1 )); echo $calls > "$out.calls"
-[ $calls -gt {fails} ] || {{ echo "node failed (call $calls)"; exit 1; }}
+[ $calls -gt {fails} ] || {{ echo "a log line"; echo "[run] error: node failed (call $calls)"; echo "after"; exit 1; }}
 echo '{{"real_time_factor": 5.0}}' > "$out/run_info.json"
 """
 
@@ -455,7 +474,10 @@ def test_bench_runs_a_failed_measurement_once_more_then_goes_on(tmp_path, fails,
     assert attempts("k", multiprocess_rtf, tmp_path / "repo", tmp_path / "case.yaml", tmp_path) == value
     assert attempts.lost == lost
     assert [(f["key"], f["attempt"]) for f in attempts.failures] == [("k", i + 1) for i in range(min(fails, 2))]
-    assert all("node failed" in f["error"] for f in attempts.failures)
+    # the script's own error line leads the message (bench prints that first line as it goes)
+    assert all(f["error"].splitlines()[0].startswith(f"run_scenario.sh {tmp_path / 'case.yaml'} failed (1): "
+                                                     f"node failed (call {f['attempt']}); logs in ")
+               for f in attempts.failures)
 
 
 def test_bench_does_not_take_a_degraded_run_for_a_measurement(tmp_path):

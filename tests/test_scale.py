@@ -127,6 +127,40 @@ def test_recorder_study_measures_every_topic_set(repo, tmp_path):
     assert all(res["kernel_per_step"][w]["ctxt"] > 0 for w in SETS)     # Linux: /proc/stat
     assert (tmp_path / "mp_straight_triangle_1_events_all0" / "straight_triangle.mcap").exists()
     assert not (tmp_path / "mp_straight_triangle_1_events_none0" / "straight_triangle.mcap").exists()
+    assert set(res["message_costs"]["added_us_per_message"]) == {"all", "lockstep", "diagnostics"}
+    # --report prints a saved study as the run did, running nothing
+    saved = tmp_path / "study.json"
+    saved.write_text(json.dumps(res))
+    r = subprocess.run([str(repo / "scripts" / "recorder_study.sh"), "--report", str(saved)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stdout.strip() == report(res), r.stderr[-2000:]
+
+
+def test_recorder_study_works_out_what_a_message_costs():
+    """The wall time a recorded message adds to a step, on average, and the time a 10 %
+    overhead allows: by hand, 10x unrecorded is 1000 us a step at 100 Hz; 8x with 15
+    messages is 1250 us, 250/15 us each; 9x with 10 is 1111.1 us, 111.1/10 us each; the
+    budget is 1000 (1/0.9 - 1) = 111.1 us. A failed way has no cost."""
+    from usv_formation.recorder_study import message_costs
+    c = message_costs({"none": 10.0, "all": 8.0, "lockstep": 9.0, "diagnostics": None},
+                      {"none": 0, "all": 15, "lockstep": 10, "diagnostics": 5}, 0.01)
+    assert c["unrecorded_step_us"] == pytest.approx(1000.0)
+    assert c["budget_us_per_step"] == pytest.approx(1000.0 / 9)
+    assert c["added_us_per_message"] == pytest.approx({"all": 250.0 / 15, "lockstep": 1000.0 / 90})
+    assert message_costs({"none": None, "all": 8.0}, {"none": 0, "all": 15}, 0.01) == {}
+
+
+@pytest.mark.parametrize("content, expect", [("not json", "Expecting value"), ("[1, 2]", "not a JSON object"),
+                                             ('{"case": "straight_triangle"}', "no key 'median_rtf'")])
+def test_recorder_study_report_of_a_bad_file_says_so(tmp_path, capsys, content, expect):
+    from usv_formation.recorder_study import main
+    p = tmp_path / "s.json"
+    p.write_text(content)
+    assert main(["--report", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: --report {p}: not a recorder_study JSON file (") and expect in err
+    assert main(["--report", str(tmp_path / "missing.json")]) == 2
+    assert "missing.json" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args, expect", [(["--rounds", "0"], "--rounds must be >= 1, got 0"),

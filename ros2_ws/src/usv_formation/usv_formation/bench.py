@@ -14,8 +14,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                instead of the serialized messages the nodes send)
   recorder_overhead_pct        real-time factor lost by recording (multi-process, case 2; the
                                median of PAIRS alternating recorded and unrecorded runs)
-  followers_N_rtf              N followers abreast on case 2's line, multi-process, with the peak
-                               resident memory per process (followers_N_rss_mb)
+  followers_N_rtf              N followers abreast on case 2's line, multi-process over shared
+                               memory (--transport shm), with the peak resident memory per
+                               process (followers_N_rss_mb)
   followers_N_udp_rtf          the same over UDP instead of shared memory (--transport udp), with
                                its memory (followers_N_udp_rss_mb)
   followers_N_grouped_rtf      the same with all followers in one process (--group-followers),
@@ -85,11 +86,14 @@ TIER_VARIANTS = {"lockstep_multiprocess_{}_rtf": dict(record=True), "lockstep_mu
                  "lockstep_grouped_{}_rtf": dict(group=True), "lockstep_fleet_leader_{}_rtf": dict(fleet="leader")}
 FOLLOWERS = (2, 5, 10, 20, 50)
 # how the followers run: (key infix, label, run_scenario.sh flags)
-WAYS = (("", "one process each", {}), ("_udp", "one process each, over UDP", {"transport": "udp"}),
+# (followers_N_rtf pins shared memory, which run_scenario.sh's auto transport takes up to 20
+# processes, so that the key means the same for every N and in older JSON files)
+WAYS = (("", "one process each", {"transport": "shm"}), ("_udp", "one process each, over UDP", {"transport": "udp"}),
         ("_grouped", "in one process", {"group": True}), ("_fleet", "one fleet node", {"fleet": True}))
 
 
-def _short(repo: Path, case: str, duration: float, tmp: Path) -> Path:
+def short_scenario(repo: Path, case: str, duration: float, tmp: Path) -> Path:
+    """A scenario file in `tmp`: the paper case `case` (scenarios/<case>.yaml) cut to `duration` s."""
     p = tmp / f"{case}_{duration:g}.yaml"
     p.write_text(f"base: {repo / 'scenarios' / (case + '.yaml')}\nduration: {duration}\n")
     return p
@@ -208,7 +212,9 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     log.close()
     if proc.returncode != 0:
         err = (out / "run.log").read_text()
-        raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode}):\n{err[-2000:]}")
+        why = [x for x in err.splitlines() if x.startswith("[run] error:")]     # the script's own word, if any
+        raise RuntimeError(f"run_scenario.sh {scenario_path} failed ({proc.returncode})"
+                           f"{': ' + why[-1][len('[run] error: '):][:300] if why else ''}; logs in {out}:\n{err[-2000:]}")
     if rss is not None:
         rss.update({k: max(v) / 1024 for k, v in samples.items()})
     metrics = out / "metrics.json"
@@ -256,7 +262,7 @@ def followers_scenario(repo: Path, n: int, duration: float, tmp: Path) -> Path:
 
 
 def montecarlo_seconds(repo: Path, runs: int, duration: float, tmp: Path) -> float:
-    p = _short(repo, "straight_triangle", duration, tmp)
+    p = short_scenario(repo, "straight_triangle", duration, tmp)
     r = subprocess.run([str(repo / "scripts" / "montecarlo.sh"), str(p), "--runs", str(runs),
                         "--out", str(tmp / "mc")], capture_output=True, text=True, timeout=7200)
     if r.returncode != 0:
@@ -284,7 +290,7 @@ def duration_costs(repo: Path, tmp: Path, durations=DURATIONS, attempts: Attempt
 
     out = {}
     for d in durations:
-        short = _short(repo, "straight_triangle", d, tmp)
+        short = short_scenario(repo, "straight_triangle", d, tmp)
         row = {"headless_ms_per_sim_s": 1000.0 / headless_rtf(short, "on")}
         for label, record in (("unrecorded", False), ("recorded", True)):
             got = attempts(f"duration_costs_{d:g}_{label}", timed, scenario_path=short, tmp=tmp, record=record,
@@ -307,7 +313,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
     with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
         tmp = Path(d)
         for case in CASES:
-            short = _short(repo, case, duration, tmp)
+            short = short_scenario(repo, case, duration, tmp)
             print(f"  {case}: headless ...", file=sys.stderr, flush=True)
             res[f"headless_rtf_{case}"] = headless_rtf(short, "on")
             res[f"headless_python_rtf_{case}"] = headless_rtf(short, "off")
@@ -338,7 +344,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             res[f"{key}_rtf"], res[f"{key}_ms_per_step"] = probe["real_time_factor"], probe["ms_per_step"]
         del os.environ["ROS_DOMAIN_ID"]
         print(f"  recorder overhead ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
-        short = _short(repo, "straight_triangle", duration, tmp)
+        short = short_scenario(repo, "straight_triangle", duration, tmp)
         pairs = overhead_pairs(attempts, repo, short, tmp)
         res["lockstep_multiprocess_recorded_rtf"] = pairs["recorded"]
         res["lockstep_multiprocess_unrecorded_rtf"] = pairs["unrecorded"]
@@ -359,7 +365,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
         for case in CASES:
             flags = ["--fleet-leader", "--cpus 0"] + [f for t, (_, f, _) in TIERS.items() if not why_not[t]]
             print(f"  {case}: " + ", ".join(flags) + " ...", file=sys.stderr, flush=True)
-            short = _short(repo, case, duration, tmp)
+            short = short_scenario(repo, case, duration, tmp)
             for key, how in variants.items():
                 res[f"{key}_{case}"] = attempts(f"{key}_{case}", multiprocess_rtf, repo, short, tmp, tag=f"_{key}",
                                                 **{"record": False, **how})
@@ -370,7 +376,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             if why_not[tier]:
                 continue
             print(f"  recorder overhead with {flags} ({PAIRS} pairs) ...", file=sys.stderr, flush=True)
-            pairs = overhead_pairs(attempts, repo, _short(repo, "straight_triangle", duration, tmp), tmp, tag=tier,
+            pairs = overhead_pairs(attempts, repo, short_scenario(repo, "straight_triangle", duration, tmp), tmp, tag=tier,
                                    **how)
             res[f"lockstep_multiprocess_{tier}_recorded_runs"] = pairs["recorded_runs"]
             res[f"lockstep_multiprocess_{tier}_unrecorded_runs"] = pairs["unrecorded_runs"]
@@ -458,7 +464,7 @@ def report(res: dict, duration: float) -> str:
                      + "; two processes (--fleet-leader) " + per_case(f"lockstep_fleet_leader_{tier}_rtf")
                      + f"; ceiling {num(res[f'lockstep_ceiling_{tier}_rtf'])} "
                      f"({num(res[f'lockstep_ceiling_{tier}_ms_per_step'], '.2f', ' ms')} per step)")
-    lines += ["", f"{'':>10}{'one process per follower':^48}{'over UDP':^9}{'all followers in one process':^33}"
+    lines += ["", f"{'':>10}{'one process per follower, shared memory':^48}{'over UDP':^9}{'all followers in one process':^33}"
               f"{'one fleet node':^26}",
               f"{'followers':>10}{'RTF':>9}{'RSS sim [MB]':>14}{'RSS leader':>12}{'RSS/follower':>13}{'RTF':>9}"
               f"{'RTF':>9}{'RSS sim':>9}{'RSS followers':>15}{'RTF':>9}{'RSS sim':>9}{'RSS fleet':>11}"]
