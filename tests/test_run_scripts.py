@@ -436,18 +436,26 @@ def test_runs_take_domain_ids_in_turn(repo, tmp_path):
     assert rc == 1 and out == "" and err.startswith("error: no free ROS_DOMAIN_ID in 1..100")
 
 
-def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path):
+@pytest.mark.parametrize("bench_sigint", ["default", "ignored"])
+def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path, bench_sigint):
     """bench.py's runs have a wall-time bound: a run_scenario.sh that never ends (nodes
-    stuck in Fast DDS, docs/reliability.md) is interrupted and named in the error."""
+    stuck in Fast DDS, docs/reliability.md) is interrupted and named in the error; also
+    when the bench itself has SIGINT ignored (started with `nohup ... &`), which its
+    children would inherit (a bash script cannot trap a signal ignored at its start)."""
+    import signal
     from usv_formation.bench import multiprocess_rtf
     fake = tmp_path / "repo" / "scripts"
     fake.mkdir(parents=True)
     (fake / "run_scenario.sh").write_text("#!/bin/bash\ntrap 'echo interrupted; kill $!; exit 130' INT\nsleep 600 & wait\n")
     (fake / "run_scenario.sh").chmod(0o755)
     t0 = time.monotonic()
-    with pytest.raises(RuntimeError, match=r"still running after 2 s: stopped"):
-        multiprocess_rtf(tmp_path / "repo", tmp_path / "case.yaml", tmp_path, timeout_s=2.0)
-    assert time.monotonic() - t0 < 30
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN if bench_sigint == "ignored" else signal.default_int_handler)
+    try:
+        with pytest.raises(RuntimeError, match=r"still running after 2 s: stopped"):
+            multiprocess_rtf(tmp_path / "repo", tmp_path / "case.yaml", tmp_path, timeout_s=2.0)
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert time.monotonic() - t0 < 30                         # the SIGINT stopped it, not the kill 30 s later
     assert "interrupted" in (tmp_path / "mp_case_events" / "run.log").read_text()
 
 

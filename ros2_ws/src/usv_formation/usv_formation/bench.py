@@ -166,6 +166,14 @@ class Attempts:
         return None
 
 
+def sigint_default() -> None:
+    """In a child before exec: SIGINT back to its default. A bench started in the background
+    by a non-interactive shell (`nohup scripts/bench.sh &`) inherits SIGINT ignored, and a
+    bash script that starts with SIGINT ignored cannot trap it: run_scenario.sh would then
+    not stop on the SIGINT that ends a stuck run, and be killed 30 s later instead."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
                      cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
@@ -188,7 +196,7 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
     cmd += ["--transport", transport] if transport else []
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, preexec_fn=sigint_default)
     samples: dict[str, list[int]] = {}
     limit_s = RUN_TIMEOUT_S if timeout_s is None else timeout_s
     deadline = time.monotonic() + limit_s
