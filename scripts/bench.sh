@@ -3,6 +3,7 @@
 #   scripts/bench.sh [--quick] [--json FILE]
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
+export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)
 cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # the in-process graphs use USV_BENCH_DOMAIN; the multi-process runs pick their own free one

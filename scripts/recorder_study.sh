@@ -4,6 +4,7 @@
 #   scripts/recorder_study.sh --report FILE       # the report of an earlier --json FILE
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
+export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)
 cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 exec python -m usv_formation.recorder_study --repo "$ROOT" "$@"

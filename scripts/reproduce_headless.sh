@@ -4,5 +4,6 @@
 # Prints the comparison table of docs/reproduction.md and writes DIR/comparison.md.
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
+export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)
 cd "$ROOT"
 exec python -m usv_formation.reproduce "$@"

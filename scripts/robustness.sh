@@ -3,5 +3,6 @@
 #   scripts/robustness.sh [--runs N] [--out DIR]
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
+export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)
 cd "$ROOT"
 exec python -m usv_formation.robustness "$@"

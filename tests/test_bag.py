@@ -176,6 +176,14 @@ def recorded_split(tmp_path_factory, line_path):
     return _record(tmp_path_factory.mktemp("split"), line_path, max_bag_duration_s=0.5)
 
 
+def test_analyze_with_an_out_folder_that_cannot_be_made_says_so(recorded, tmp_path, capsys):
+    from usv_formation.analyze import main
+    (tmp_path / "file").write_text("")
+    bad = tmp_path / "file" / "an"
+    assert main([str(recorded[1]), "--out", str(bad), "--no-figures"]) == 2
+    assert capsys.readouterr().err == f"error: --out {bad}: cannot create folder (Not a directory)\n"
+
+
 def test_every_step_is_in_the_bag(recorded):
     scen, bag_path, _ = recorded
     bag = read_bag(bag_path)

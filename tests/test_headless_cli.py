@@ -1,6 +1,7 @@
-"""scripts/simulate.sh as a user runs it: outputs, schema, exit codes, messages without tracebacks."""
+"""The command-line tools as a user runs them: outputs, schema, exit codes, messages without tracebacks."""
 import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +53,60 @@ def test_missing_file_and_bad_args(repo, tmp_path):
     assert r.returncode == 2 and "file not found" in r.stderr and "Traceback" not in r.stderr
     r = _run(repo, "--frobnicate")
     assert r.returncode == 2 and "usage" in r.stderr
+
+
+@pytest.mark.parametrize("tool, args", [
+    ("headless", ["scenarios/straight_triangle.yaml"]),
+    ("inprocess", ["scenarios/straight_triangle.yaml"]),
+    ("montecarlo", ["scenarios/straight_triangle.yaml", "--runs", "2"]),
+    ("soak", []),
+])
+def test_an_out_folder_that_cannot_be_made_is_one_line(repo, tmp_path, capsys, monkeypatch, tool, args):
+    """--out under a regular file: exit 2, one line naming the option, the path and why."""
+    import importlib
+    monkeypatch.chdir(repo)
+    (tmp_path / "file").write_text("")
+    bad = tmp_path / "file" / "out"
+    assert importlib.import_module(f"usv_formation.{tool}").main([*args, "--out", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: --out {bad}: cannot create folder (Not a directory)\n"
+
+
+def test_paths_are_the_callers_and_checked_before_a_long_run(tmp_path, monkeypatch, capsys):
+    """cli.py: a relative path is relative to USV_CALLER_DIR (the folder the user ran the
+    script from) when it is set; a --json file is checked up front, so that a bench does
+    not run for half an hour and then lose its results to a bad path."""
+    from usv_formation.cli import caller_path, writable_file
+    monkeypatch.delenv("USV_CALLER_DIR", raising=False)
+    assert caller_path("a/b.json") == Path("a/b.json") and caller_path("/x/y") == Path("/x/y")
+    monkeypatch.setenv("USV_CALLER_DIR", str(tmp_path))
+    assert caller_path("a/b.json") == tmp_path / "a" / "b.json" and caller_path("/x/y") == Path("/x/y")
+    assert writable_file("b.json") == tmp_path / "b.json"
+    for bad, why in ((".", "is a folder"), ("nowhere/b.json", "its folder does not exist")):
+        assert writable_file(bad) is None
+        assert capsys.readouterr().err == f"error: --json {tmp_path / bad}: {why}\n"
+
+
+@pytest.mark.parametrize("tool", ["bench", "recorder_study"])
+def test_a_bad_json_path_stops_a_study_before_it_runs(tmp_path, monkeypatch, capsys, tool):
+    import importlib
+    mod = importlib.import_module(f"usv_formation.{tool}")
+    monkeypatch.setattr(mod, "measure" if tool == "bench" else "study",
+                        lambda *a, **k: pytest.fail("it ran"))
+    assert mod.main(["--json", str(tmp_path / "no" / "r.json")]) == 2
+    assert capsys.readouterr().err == f"error: --json {tmp_path / 'no' / 'r.json'}: its folder does not exist\n"
+
+
+def test_a_script_reads_a_relative_path_from_where_it_was_run(repo, tmp_path):
+    """recorder_study.sh changes to the repository root; --report FILE is still the
+    caller's FILE."""
+    from usv_formation.recorder_study import SETS
+    res = {"case": "straight_triangle", "duration_s": 1.0, "rounds": 1, "how": {},
+           "per_step_messages": {w: n for w, n in zip(SETS, (0, 15, 10, 5))},
+           "runs": {w: [10.0] for w in SETS}, "median_rtf": {w: 10.0 for w in SETS},
+           "overhead_pct": {w: 0.0 for w in SETS if w != "none"}, "failed_keys": []}
+    (tmp_path / "mine.json").write_text(json.dumps(res))
+    r = subprocess.run([str(repo / "scripts" / "recorder_study.sh"), "--report", "mine.json"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.startswith("recording by topic set: straight_triangle, 1 s per run, 1 rounds")

@@ -28,6 +28,7 @@ from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metric
 from usv_sim.nodes.messages import TRUTH_TOPIC, truth_of
 
 from .bag.reader import BagContents, BagError, read_bag
+from .cli import out_folder
 
 
 D_HAT = ("d_hat_u", "d_hat_v", "d_hat_r")     # the observer's estimate in control_terms
@@ -225,8 +226,9 @@ def main(argv: list[str] | None = None) -> int:
             for problem in r.bag.problems:
                 print(f"warning: {p}: {problem}", file=sys.stderr)
             print(f"warning: {p}: analyzing the {len(r.t)} steps that could be read", file=sys.stderr)
-    out = Path(args.out or Path(args.bag).resolve().parent / "analysis")
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_folder(args.out or Path(args.bag).resolve().parent / "analysis")
+    if out is None:
+        return 2
     m = metrics_of(run)
     write_metrics(m, out / "metrics.json")
     print(summary_table(m))

@@ -70,6 +70,7 @@ from usv_sim.core.metrics import most_missed
 from usv_sim.core.scenario import load_scenario
 
 from . import chain_probe
+from .cli import writable_file
 from .core.runner import run_headless
 from .inprocess import run_graph
 
@@ -509,13 +510,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
     args = ap.parse_args(argv)
+    json_path = writable_file(args.json) if args.json else None
+    if args.json and json_path is None:
+        return 2
     repo = Path(args.repo).resolve()
     duration = 20.0 if args.quick else 60.0
     domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
     res = measure(repo, duration, args.quick, domain, Attempts())
     print("\n" + report(res, duration))
-    if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    if json_path:
+        json_path.write_text(json.dumps(res, indent=2) + "\n")
     return 1 if res["failed_keys"] else 0
 
 

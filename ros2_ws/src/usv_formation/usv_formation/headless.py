@@ -8,12 +8,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
 
 from usv_sim.core.metrics import summary_table, write_metrics
+from .cli import out_folder
 from .core.runner import run_headless, write_timeseries_csv
 
 
@@ -33,11 +33,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
-    out = Path(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_headless")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"error: --out {out}: cannot create folder: {exc}", file=sys.stderr)
+    out = out_folder(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_headless")
+    if out is None:
         return 2
     t0 = time.perf_counter()
     try:

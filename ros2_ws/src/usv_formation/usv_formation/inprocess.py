@@ -12,7 +12,6 @@ import json
 import os
 import sys
 import time
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -23,6 +22,7 @@ from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.nodes.common import NodeSetupError, make_executor, spin_until_done
 from usv_sim.nodes.simulator_node import SimulatorNode
 
+from .cli import out_folder
 from .nodes.fleet_node import FleetNode
 from .nodes.follower_node import FollowerGroup
 from .nodes.leader_node import LeaderNode
@@ -101,8 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
-    out = Path(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_inprocess")
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_folder(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_inprocess")
+    if out is None:
+        return 2
     domain = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     try:
         code = run_graph(args.scenario, domain, out / "metrics.json", args.lvtd, args.executor, fleet=args.fleet,

@@ -30,6 +30,7 @@ import yaml
 
 from usv_sim.core.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
 
+from .cli import out_folder
 from .core.batch import run_batch
 
 
@@ -80,8 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
-    out = Path(args.out or f"runs/montecarlo_{base.name}{'' if lvtd else '_nolvtd'}")
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_folder(args.out or f"runs/montecarlo_{base.name}{'' if lvtd else '_nolvtd'}")
+    if out is None:
+        return 2
     seeds = [args.seed + i for i in range(args.runs)]
     workers = max(1, min(args.workers, args.runs))
     chunks = [seeds[i::workers] for i in range(workers)]

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from .bag.topics import DIAGNOSTICS, selected_topics
 from .bench import Attempts, short_scenario, median, multiprocess_rtf
+from .cli import caller_path, writable_file
 from usv_sim.core.scenario import load_scenario
 
 # way -> --record-topics (None: not recorded, "": every topic)
@@ -147,7 +148,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repo", default=".", help="repository root")
     args = ap.parse_args(argv)
     if args.report:
-        return print_saved(Path(args.report), Path(args.repo).resolve())
+        return print_saved(caller_path(args.report), Path(args.repo).resolve())
+    json_path = writable_file(args.json) if args.json else None
+    if args.json and json_path is None:
+        return 2
     if args.rounds < 1:
         ap.error(f"--rounds must be >= 1, got {args.rounds}")
     if not 0 < args.duration <= 3600:
@@ -158,8 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="usv_recorder_study_") as d:
         res = study(Path(args.repo).resolve(), args.rounds, args.duration, Path(d), Attempts(), **how)
     print(report(res))
-    if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    if json_path:
+        json_path.write_text(json.dumps(res, indent=2) + "\n")
     return 1 if res["failed_keys"] else 0
 
 

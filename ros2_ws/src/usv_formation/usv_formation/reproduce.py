@@ -15,6 +15,7 @@ from pathlib import Path
 from usv_sim.core.scenario import ScenarioError, load_scenario
 
 from usv_sim.core.metrics import write_metrics
+from .cli import caller_path, out_folder
 from .core.runner import run_headless
 
 CASES = [
@@ -149,14 +150,14 @@ def large_formation_table(folder: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="reproduce", description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="runs/reproduction", help="output folder")
+    ap.add_argument("--out", default=None, help="output folder (default: runs/reproduction)")
     ap.add_argument("--scenarios", default="scenarios", help="folder with the scenario files")
     ap.add_argument("--sweeps", action="store_true", help="add the control-period and noise sweeps (slow)")
     ap.add_argument("--from-runs", default=None, metavar="DIR",
                     help="no simulation: tabulate DIR/<case>[_nolvtd]/metrics.json (scripts/reproduce_paper.sh)")
     args = ap.parse_args(argv)
     if args.from_runs:
-        runs = Path(args.from_runs)
+        runs = caller_path(args.from_runs)
         results = {}
         for base, _ in CASES:
             for lvtd in (True, False):
@@ -169,7 +170,9 @@ def main(argv: list[str] | None = None) -> int:
         (runs / "comparison.md").write_text(table)
         print(table)
         return 0
-    out = Path(args.out)
+    out = out_folder(args.out or Path("runs/reproduction").resolve())
+    if out is None:
+        return 2
     results = {}
     for base, _ in CASES:
         for name in (base, f"{base}_noise", f"{base}_sway_ff"):

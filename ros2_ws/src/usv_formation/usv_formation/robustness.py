@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 
+from .cli import out_folder
 from .montecarlo import main as montecarlo_main
 
 CONFIGS = [(case + noise, lvtd) for case in ("circle_parallel", "straight_triangle")
@@ -21,10 +22,12 @@ CONFIGS = [(case + noise, lvtd) for case in ("circle_parallel", "straight_triang
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="robustness", description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=500)
-    ap.add_argument("--out", default="runs/robustness")
+    ap.add_argument("--out", default=None, help="output folder (default: runs/robustness)")
     ap.add_argument("--scenarios", default="scenarios")
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    out = out_folder(args.out or Path("runs/robustness").resolve())
+    if out is None:
+        return 2
     rows = ["| scenario | LVTD | runs | converged | settling median / p90 [s] | steady RMS median / p90 [cm] | "
             "worst seeds | wall [s] |", "|---|---|---|---|---|---|---|---|"]
     for name, lvtd in CONFIGS:

@@ -25,6 +25,7 @@ from pathlib import Path
 from mcap.reader import make_reader
 
 from .bag.reader import bag_pieces
+from .cli import out_folder
 
 
 def rss_kb(pid: int) -> int | None:
@@ -66,11 +67,13 @@ def main(argv=None) -> int:
     ap.add_argument("--sim-seconds", type=float, default=7200.0)
     ap.add_argument("--split-bag", type=float, default=900.0,
                     help="split the bag every this many sim seconds (0: one file)")
-    ap.add_argument("--out", default="runs/soak")
+    ap.add_argument("--out", default=None, help="output folder (default: runs/soak in the repository)")
     ap.add_argument("--repo", default=".")
     args = ap.parse_args(argv)
-    repo, out = Path(args.repo).resolve(), Path(args.out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    repo = Path(args.repo).resolve()
+    out = out_folder(args.out or repo / "runs" / "soak")
+    if out is None:
+        return 2
     scen = out / "soak.yaml"
     scen.write_text(f"base: {repo / 'scenarios' / 'circle_parallel.yaml'}\nname: soak\nduration: {args.sim_seconds}\n")
     # the run's output goes to a file: a pipe nobody reads fills up in an hour and stalls the run
