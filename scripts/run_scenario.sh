@@ -147,10 +147,16 @@ if [ "$transport" = auto ]; then
   # (Fast DDS #6485, docs/reliability.md), and UDP is as fast from about 10 followers on
   if [ "$n_proc" -gt 20 ]; then transport=udp; else transport=shm; fi
   transport_why=" (auto: $n_proc processes)"
-  [ "$n_proc" -le 120 ] || { echo "error: $n_proc processes: more than the 120 that UDP discovery reaches (scripts/fastdds_udp.xml), and shared memory hangs with many (docs/reliability.md): use --group-followers or --fleet, or choose --transport shm" >&2; exit 2; }
 fi
 if [ "$transport" = udp ]; then
-  [ "$n_proc" -le 120 ] || { echo "error: --transport udp: $n_proc processes, more than the 120 its discovery reaches (scripts/fastdds_udp.xml): use --group-followers or --fleet" >&2; exit 2; }
+  if [ "$n_proc" -gt 120 ]; then
+    if [ -n "$transport_why" ]; then
+      echo "error: $n_proc processes: more than the 120 that UDP discovery reaches (scripts/fastdds_udp.xml), and shared memory hangs with many (docs/reliability.md): use --group-followers or --fleet, or choose --transport shm"
+    else
+      echo "error: --transport udp: $n_proc processes, more than the 120 its discovery reaches (scripts/fastdds_udp.xml): use --group-followers or --fleet"
+    fi >&2
+    exit 2
+  fi
   export FASTRTPS_DEFAULT_PROFILES_FILE="$HERE/fastdds_udp.xml" ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 fi
 if $inprocess; then

@@ -42,6 +42,7 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                run's real-time factor and whole wall time (start-up included),
                                recorded and not
   montecarlo_1000_runs_s       wall seconds for 1000 Monte Carlo runs of case 2 (all cores)
+  bench_wall_s                 wall seconds the whole bench took, set-up of scripts/bench.sh aside
 Headline keys are the slower of the two paper cases; per-case keys follow.
 Numbers vary with the machine and its load: compare ratios from one run.
 
@@ -494,7 +495,8 @@ def report(res: dict, duration: float) -> str:
             f"{num(row[f'{m}_rtf'], '.2f'):>12} {num(row[f'{m}_total_wall_s'], '.1f', ' s'):>9} "
             f"{num(row[f'{m}_fixed_s'], '.1f', ' s'):>7}" for m in ("unrecorded", "recorded")))
     lines += ["", f"montecarlo_1000_runs_s {num(res['montecarlo_1000_runs_s'], unit='')} "
-              f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores)"]
+              f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores); "
+              f"bench_wall_s {cell('bench_wall_s', '.0f', '')}"]
     failures, lost = res.get("failed_attempts") or [], res.get("failed_keys") or []
     if failures:
         again = sorted({f["key"] for f in failures} - set(lost))
@@ -516,7 +518,9 @@ def main(argv: list[str] | None = None) -> int:
     repo = Path(args.repo).resolve()
     duration = 20.0 if args.quick else 60.0
     domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
+    t0 = time.monotonic()
     res = measure(repo, duration, args.quick, domain, Attempts())
+    res["bench_wall_s"] = time.monotonic() - t0
     print("\n" + report(res, duration))
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")
