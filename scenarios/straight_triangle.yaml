@@ -1,7 +1,7 @@
 # Paper case 2: straight triangle formation (Section 4.2, Tables 3 and 4).
 # Leader path eq. (46): x_d = 0.5 t, y_d = 0.25 t.
 # Followers 5 m away at theta = +-5 pi/12 from the leader's stern: behind and to either side.
-# Table 4 prints the row label k_1 twice; the second row is k_2 (paper-notes.md).
+# Table 4 prints the row label k_1 twice; the second row is k_2 (docs/method.md).
 name: straight_triangle
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)

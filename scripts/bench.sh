@@ -9,4 +9,4 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # the in-process graphs use USV_BENCH_DOMAIN; the multi-process runs pick their own free one
 export USV_BENCH_DOMAIN="${ROS_DOMAIN_ID:-$(( 201 + RANDOM % 30 ))}"
 unset ROS_DOMAIN_ID
-exec python -m usv_formation.bench --repo "$ROOT" "$@"
+exec python -m tools.perf.bench --repo "$ROOT" "$@"

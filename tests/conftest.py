@@ -1,9 +1,12 @@
 """Shared fixtures.  The packages come from the colcon overlay (scripts/test.sh sources it)."""
+import sys
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:          # the lab tools (tools/perf) are not installed
+    sys.path.insert(0, str(REPO))
 SCENARIOS = REPO / "scenarios"
 
 
@@ -20,3 +23,37 @@ def circle_path() -> Path:
 @pytest.fixture(scope="session")
 def line_path() -> Path:
     return SCENARIOS / "straight_triangle.yaml"
+
+
+# --- layers: `scripts/test.sh -m unit` runs the fast core tests alone ---------------
+LAYERS = {
+    "unit": "pure core: blocks, models, scenario files, the lock-step rules (no ROS, no processes)",
+    "integration": "ROS nodes spun in-process, on their own context and domain",
+    "system": "processes and the user's scripts",
+    "perf": "the lab tools (tools/perf): benchmarks, studies, probes",
+}
+FILE_LAYER = {
+    "test_blocks.py": "unit", "test_dssmc.py": "unit", "test_model.py": "unit", "test_geometry_paths.py": "unit",
+    "test_native.py": "unit", "test_cdr.py": "unit", "test_closed_loop.py": "unit", "test_scenario.py": "unit",
+    "test_lockstep.py": "unit",
+    "test_ros_graph.py": "integration", "test_fleet.py": "integration", "test_bag.py": "integration",
+    "test_reliability.py": "integration",
+    "test_headless_cli.py": "system", "test_run_scripts.py": "system", "test_faults.py": "system",
+    "test_scale.py": "system",
+}
+# tests of the lab tools, wherever they stand (by name)
+PERF_WORDS = ("bench", "recorder_study", "chain_probe", "cpu_latency", "repeat_test", "soak", "_a_study_",
+              "a_script_reads_a_relative_path")
+
+
+def pytest_configure(config):
+    for name, what in LAYERS.items():
+        config.addinivalue_line("markers", f"{name}: {what}")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if any(item.get_closest_marker(layer) for layer in LAYERS):
+            continue
+        perf = any(w in item.name for w in PERF_WORDS) or "tools.perf" in item.name
+        item.add_marker("perf" if perf else FILE_LAYER.get(Path(str(item.fspath)).name, "system"))

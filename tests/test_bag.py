@@ -24,9 +24,9 @@ from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
 from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns
-from usv_sim.core.scenario import load_scenario
-from usv_sim.nodes.common import NodeSetupError
-from usv_sim.nodes.messages import TRUTH_FIELDS
+from usv_formation.scenario import load_scenario
+from usv_transport.node import NodeSetupError
+from usv_transport.messages import TRUTH_FIELDS
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
@@ -392,7 +392,7 @@ def _feed(domain, seconds):
 import time, rclpy
 from rclpy.context import Context
 from nav_msgs.msg import Odometry
-from usv_sim.nodes.common import STEP_QOS
+from usv_transport.qos import STEP_QOS
 ctx = Context(); rclpy.init(context=ctx, domain_id={domain})
 n = rclpy.create_node("feeder", context=ctx)
 pub = n.create_publisher(Odometry, "/leader/odom", STEP_QOS)
@@ -459,7 +459,7 @@ def test_replay_republishes_every_message_with_clock(recorded):
     from usv_formation.nodes.replay_node import ReplayNode
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.task import Future
-    from usv_sim.nodes.common import make_executor, spin_until_done
+    from usv_transport.node import make_executor, spin_until_done
 
     _, bag_path, _ = recorded
     got, clock = [], []

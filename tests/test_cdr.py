@@ -1,4 +1,4 @@
-"""The nodes' own CDR (usv_sim.nodes.cdr) against rclpy's serialization, both ways."""
+"""The nodes' own CDR (usv_transport.cdr) against rclpy's serialization, both ways."""
 import math
 import struct
 
@@ -12,8 +12,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from usv_formation.core.geometry import LeaderState
-from usv_sim.nodes import cdr
-from usv_sim.nodes import messages as msg
+from usv_transport import cdr
+from usv_transport import messages as msg
 
 RNG = np.random.default_rng(7)
 # frame names of every length modulo 8, so that every padding case occurs

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from usv_formation.core.runner import run_headless
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
 MEASURED = {
     # scenario: {vessel: (settling_time_s, steady_rms_error_m)}

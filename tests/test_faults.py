@@ -13,7 +13,7 @@ from rosutil import private_domain
 from usv_formation.analyze import load_run
 from usv_formation.bag.reader import read_bag
 from usv_formation.bag.topics import expected_topics
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 FOLLOWER = REPO / "ros2_ws" / "install" / "usv_formation" / "lib" / "usv_formation" / "follower"
@@ -24,8 +24,8 @@ def _pids(pattern: str) -> list[int]:
     return [int(p) for p in r.stdout.split()]
 
 
-def _start_run(scen, out, domain, *args):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+def _start_run(scen, out, domain, *args, env=None):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), **(env or {}))
     return subprocess.Popen([str(REPO / "scripts" / "run_scenario.sh"), str(scen), "--out", str(out), *args],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -66,7 +66,7 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
         # the first progress line after 2 s of stepping: the graph settled (a follower killed
         # 0.1 s in once never answered again after its restart, in CI, cause not known), and
         # the run far from its end at 20x (the default 5 s came near it on a fast host)
-        run = _start_run(scen, out, domain, "--step-timeout", "2.0", "--progress-period", "2")
+        run = _start_run(scen, out, domain, "--step-timeout", "2.0", env={"USV_PROGRESS_PERIOD": "2"})
         try:
             _wait_log(out / "logs" / "simulator.log", "real-time factor")
             victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
@@ -136,7 +136,7 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
     assert bag.count("/leader/odom") > 0
 
 
-@pytest.mark.parametrize("priority", [(), ("--recorder-nice", "idle")], ids=["nice10", "sched_idle"])
+@pytest.mark.parametrize("priority", [{}, {"USV_RECORDER_NICE": "idle"}], ids=["nice10", "sched_idle"])
 def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     """A stopped recorder (SIGSTOP: as starved as a process gets) makes the simulator wait
     for it: 5 s stopped at a few times real time is more steps than the publishers'
@@ -147,7 +147,7 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     out = tmp_path / "out"
     sim_log = out / "logs" / "simulator.log"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain, *priority)
+        run = _start_run(scen, out, domain, env=priority)
         try:
             _wait_log(sim_log, "real-time factor")                     # stepping
             recorder = _pids(f"lib/usv_formation/recorder .*scenario:={scen}")

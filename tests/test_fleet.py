@@ -14,8 +14,8 @@ from test_ros_graph import assert_same_metrics
 from usv_formation.core.runner import run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.fleet_node import FleetNode
-from usv_sim.core.scenario import load_scenario
-from usv_sim.nodes import messages as msg
+from usv_formation.scenario import load_scenario
+from usv_transport import messages as msg
 
 
 def test_fleet_messages_round_trip():
@@ -139,7 +139,7 @@ def test_real_time_fleet_follows_and_holds_zero_thrust_without_a_leader(tmp_path
                                                                       Parameter("lockstep", value=False)])
             sent = []
             node.cmd_pub.publish = sent.append
-            node.cores[0].controller._started = True
+            node.formation.followers[0].controller._started = True
             node._on_states(msg.fleet_states(5, np.zeros((3, 6))))
             node.destroy_node()
         finally:
@@ -147,4 +147,4 @@ def test_real_time_fleet_follows_and_holds_zero_thrust_without_a_leader(tmp_path
     k, idx, tau, desired = msg.fleet_commands_of(sent[0], 3)
     assert k == 5 and idx.tolist() == [1, 2]
     assert not tau.any() and np.isnan(desired).all()
-    assert not node.cores[0].controller._started
+    assert not node.formation.followers[0].controller._started

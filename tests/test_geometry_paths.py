@@ -9,7 +9,7 @@ from usv_formation.core.formation import FollowerControl
 from usv_formation.core.geometry import (LeaderState, follower_reference, formation_offsets_in_leader_frame,
                                          leader_state, offset_from_polar)
 from usv_formation.core.paths import Circle, Lemniscate, Line, Waypoints
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
 
 def _fd_check(f, t, h=1e-4, rtol=1e-5, atol=1e-6):

@@ -59,7 +59,7 @@ def test_missing_file_and_bad_args(repo, tmp_path):
     ("headless", ["scenarios/straight_triangle.yaml"]),
     ("inprocess", ["scenarios/straight_triangle.yaml"]),
     ("montecarlo", ["scenarios/straight_triangle.yaml", "--runs", "2"]),
-    ("soak", []),
+    ("tools.perf.soak", []),
 ])
 def test_an_out_folder_that_cannot_be_made_is_one_line(repo, tmp_path, capsys, monkeypatch, tool, args):
     """--out under a regular file: exit 2, one line naming the option, the path and why."""
@@ -67,7 +67,7 @@ def test_an_out_folder_that_cannot_be_made_is_one_line(repo, tmp_path, capsys, m
     monkeypatch.chdir(repo)
     (tmp_path / "file").write_text("")
     bad = tmp_path / "file" / "out"
-    assert importlib.import_module(f"usv_formation.{tool}").main([*args, "--out", str(bad)]) == 2
+    assert importlib.import_module(tool if "." in tool else f"usv_formation.{tool}").main([*args, "--out", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err == f"error: --out {bad}: cannot create folder (Not a directory)\n"
 
@@ -87,11 +87,11 @@ def test_paths_are_the_callers_and_checked_before_a_long_run(tmp_path, monkeypat
         assert capsys.readouterr().err == f"error: --json {tmp_path / bad}: {why}\n"
 
 
-@pytest.mark.parametrize("tool", ["bench", "recorder_study"])
+@pytest.mark.parametrize("tool", ["tools.perf.bench", "tools.perf.recorder_study"])
 def test_a_bad_json_path_stops_a_study_before_it_runs(tmp_path, monkeypatch, capsys, tool):
     import importlib
-    mod = importlib.import_module(f"usv_formation.{tool}")
-    monkeypatch.setattr(mod, "measure" if tool == "bench" else "study",
+    mod = importlib.import_module(tool if "." in tool else f"usv_formation.{tool}")
+    monkeypatch.setattr(mod, "measure" if tool.endswith("bench") else "study",
                         lambda *a, **k: pytest.fail("it ran"))
     assert mod.main(["--json", str(tmp_path / "no" / "r.json")]) == 2
     assert capsys.readouterr().err == f"error: --json {tmp_path / 'no' / 'r.json'}: its folder does not exist\n"
@@ -100,13 +100,13 @@ def test_a_bad_json_path_stops_a_study_before_it_runs(tmp_path, monkeypatch, cap
 def test_a_script_reads_a_relative_path_from_where_it_was_run(repo, tmp_path):
     """recorder_study.sh changes to the repository root; --report FILE is still the
     caller's FILE."""
-    from usv_formation.recorder_study import SETS
+    from tools.perf.recorder_study import SETS
     res = {"case": "straight_triangle", "duration_s": 1.0, "rounds": 1, "how": {},
            "per_step_messages": {w: n for w, n in zip(SETS, (0, 15, 10, 5))},
            "runs": {w: [10.0] for w in SETS}, "median_rtf": {w: 10.0 for w in SETS},
            "overhead_pct": {w: 0.0 for w in SETS if w != "none"}, "failed_keys": []}
     (tmp_path / "mine.json").write_text(json.dumps(res))
-    r = subprocess.run([str(repo / "scripts" / "recorder_study.sh"), "--report", "mine.json"], cwd=tmp_path,
+    r = subprocess.run([str(repo / "tools" / "perf" / "recorder_study.sh"), "--report", "mine.json"], cwd=tmp_path,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.startswith("recording by topic set: straight_triangle, 1 s per run, 1 rounds")

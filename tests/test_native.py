@@ -20,7 +20,7 @@ from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.disturbance import AxisDisturbance, DisturbanceSpec, FleetDisturbance, Sinusoid
 from usv_sim.core.model import VesselParams, dynamics, rk4_step
 from usv_sim.core.plant import DivergenceError, FleetPlant, MeasurementNoise
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 from usv_sim.core.world import build_plant
 
 P = VesselParams()

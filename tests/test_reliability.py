@@ -81,7 +81,7 @@ def test_running_node_refuses_out_of_range_gains(circle_path):
 
 
 def test_unknown_parameter_is_an_error(circle_path):
-    from usv_sim.nodes.common import NodeSetupError
+    from usv_transport.node import NodeSetupError
     with private_domain() as domain:
         ctx = Context()
         rclpy.init(context=ctx, domain_id=domain)
@@ -102,7 +102,7 @@ STUCK_NODE = """
 import sys, time
 from rclpy.node import Node
 from rclpy.task import Future
-import usv_sim.nodes.common as common
+import usv_transport.node as common
 common.SHUTDOWN_TIMEOUT_S = 1.0
 
 class DoneAtOnce(Node):
@@ -135,7 +135,7 @@ def test_a_node_hung_in_shutdown_exits_with_its_traceback(kind, code):
 def test_a_node_started_for_a_parent_that_is_gone_does_not_start(parent, code, says):
     """run_scenario.sh exports USV_PARENT_PID (its PID): a node started while that process
     runs, runs; one started after it died (before the node could ask to end with it,
-    usv_sim.parent) exits 1 at once; a value that is no PID is refused (2)."""
+    usv_transport.parent) exits 1 at once; a value that is no PID is refused (2)."""
     if parent == "gone":
         ended = subprocess.Popen(["true"])
         ended.wait()
@@ -167,7 +167,7 @@ def test_second_publisher_on_cmd_wrench_is_reported(tmp_path, line_path):
 
 
 def test_soak_script_checks_the_bag_and_reports_memory(repo, tmp_path):
-    r = subprocess.run([str(repo / "scripts" / "soak.sh"), "--sim-seconds", "40", "--split-bag", "15",
+    r = subprocess.run([str(repo / "tools" / "perf" / "soak.sh"), "--sim-seconds", "40", "--split-bag", "15",
                         "--out", str(tmp_path / "soak")],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
@@ -197,7 +197,7 @@ def test_run_node_prints_an_unexpected_error_before_shutting_down():
     and exits 1; it is printed before rclpy's shutdown, which has been seen to hang after it."""
     import os
     import sys
-    code = ("import sys\nfrom usv_sim.nodes.common import run_node\n"
+    code = ("import sys\nfrom usv_transport.node import run_node\n"
             "def boom():\n    raise RuntimeError('boom in make_node')\n"
             "sys.exit(run_node(boom, ['prog']))\n")
     with private_domain() as domain:

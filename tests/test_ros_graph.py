@@ -5,7 +5,7 @@ import pytest
 from rosutil import private_domain
 from usv_formation.core.runner import run_headless
 from usv_formation.inprocess import run_graph
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
 
 def _flat(d, prefix=""):

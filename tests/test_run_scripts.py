@@ -10,9 +10,9 @@ import pytest
 
 from test_ros_graph import assert_same_metrics
 from usv_formation.bag.reader import read_bag
-from usv_formation.bench import fifo_unavailable
+from tools.perf.bench import fifo_unavailable
 from usv_formation.core.runner import run_headless
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
 
 def _run(repo, *args, timeout=300, env=None):
@@ -29,7 +29,7 @@ def _no_orphans():
 def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 6.0\n")
-    r = _run(repo, p, "--no-lvtd", "--out", tmp_path / "out", "--progress-period", "0.1")
+    r = _run(repo, p, "--no-lvtd", "--out", tmp_path / "out", env={"USV_PROGRESS_PERIOD": "0.1"})
     assert r.returncode == 0, r.stderr[-3000:]
     ros = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert_same_metrics(ros, run_headless(load_scenario(p), lvtd=False).metrics)
@@ -50,22 +50,25 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
         assert (tmp_path / "an" / f"{fig}.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("args, expect", [
-    (["--frobnicate"], "unknown option"),
-    ([], "no scenario file"),
-    (["scenarios/straight_triangle.yaml", "--split-bag", "ten"], "--split-bag must be a positive number, got 'ten'"),
-    (["scenarios/straight_triangle.yaml", "--split-bag"], "[--split-bag S]"),   # the usage text
-    (["scenarios/straight_triangle.yaml", "--recorder-nice", "20"], "--recorder-nice must be idle or an integer in 0..19, got '20'"),
-    (["scenarios/straight_triangle.yaml", "--recorder-nice", "-1"], "--recorder-nice must be idle or an integer in 0..19, got '-1'"),
-    (["scenarios/straight_triangle.yaml", "--rt-priority", "0"], "--rt-priority must be an integer in 1..99, got '0'"),
-    (["scenarios/straight_triangle.yaml", "--rt-priority", "100"], "--rt-priority must be an integer in 1..99, got '100'"),
-    (["scenarios/straight_triangle.yaml", "--rt-priority", "high"], "--rt-priority must be an integer in 1..99, got 'high'"),
-    (["scenarios/straight_triangle.yaml", "--progress-period", "soon"], "--progress-period must be a positive number, got 'soon'"),
-    (["scenarios/straight_triangle.yaml", "--progress-period", "3601"], "--progress-period must be at most 3600 s, got '3601.0'"),
+@pytest.mark.parametrize("args, env, expect", [
+    (["--frobnicate"], {}, "unknown option"),
+    ([], {}, "no scenario file"),
+    (["scenarios/straight_triangle.yaml", "--split-bag", "ten"], {}, "--split-bag must be a positive number, got 'ten'"),
+    (["scenarios/straight_triangle.yaml", "--split-bag"], {}, "[--split-bag S]"),   # the usage text
+    (["--help"], {}, "USV_TRANSPORT"),                                          # the usage names the knobs
+    (["scenarios/straight_triangle.yaml"], {"USV_RECORDER_NICE": "20"}, "USV_RECORDER_NICE must be idle or an integer in 0..19, got '20'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_RECORDER_NICE": "-1"}, "USV_RECORDER_NICE must be idle or an integer in 0..19, got '-1'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_RT_PRIORITY": "0"}, "USV_RT_PRIORITY must be an integer in 1..99, got '0'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_RT_PRIORITY": "100"}, "USV_RT_PRIORITY must be an integer in 1..99, got '100'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_RT_PRIORITY": "high"}, "USV_RT_PRIORITY must be an integer in 1..99, got 'high'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_PROGRESS_PERIOD": "soon"}, "USV_PROGRESS_PERIOD must be a positive number, got 'soon'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_PROGRESS_PERIOD": "3601"}, "USV_PROGRESS_PERIOD must be at most 3600 s, got '3601'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_EXECUTOR": "multi"}, "USV_EXECUTOR must be events or single, got 'multi'"),
+    (["scenarios/straight_triangle.yaml"], {"USV_TRANSPOT": "udp"}, "USV_TRANSPOT: not a variable of the launcher"),
 ])
-def test_bad_arguments(repo, args, expect):
-    r = _run(repo, *args)
-    assert r.returncode == 2 and expect in r.stderr
+def test_bad_arguments(repo, args, env, expect):
+    r = _run(repo, *args, env=env)
+    assert r.returncode == 2 and expect in r.stderr, r.stderr
 
 
 @pytest.mark.parametrize("args, expect", [
@@ -82,15 +85,16 @@ def test_bad_record_topics_start_nothing(repo, tmp_path, args, expect):
 
 @pytest.mark.parametrize("transport", ["shm", "udp"])
 def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path, line_path, transport):
-    """--transport udp: the same numbers as the headless run, the bag whole, and no Fast DDS
+    """USV_TRANSPORT=udp: the same numbers as the headless run, the bag whole, and no Fast DDS
     shared-memory file for the run's domain (ports 7400 + 250 d ... + 249) while it runs;
     the default (shm) run beside it shows that the watch sees them."""
     import re
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 3.0\n")
     out = tmp_path / "out"
-    run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-lvtd", "--transport", transport,
-                            "--out", str(out)], cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-lvtd", "--out", str(out)],
+                           cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env=dict(os.environ, USV_TRANSPORT=transport))
     seen = set()
     while run.poll() is None:                  # the files live as long as the run's participants
         seen |= {f.name for f in Path("/dev/shm").iterdir() if f.name.startswith(("fastrtps_port", "fast_datasharing"))}
@@ -106,15 +110,15 @@ def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path
     assert bool(ours) == (transport == "shm"), sorted(ours)[:5]
 
 
-@pytest.mark.parametrize("followers, args, expect", [
-    (2, ["--transport", "tcp"], "error: --transport must be auto, shm or udp, got 'tcp'"),
-    (118, ["--transport", "udp"], "error: --transport udp: 121 processes, more than the 120 its discovery reaches"),
-    (118, [], "error: 121 processes: more than the 120 that UDP discovery reaches"),      # auto
+@pytest.mark.parametrize("followers, env, expect", [
+    (2, {"USV_TRANSPORT": "tcp"}, "error: USV_TRANSPORT must be auto, shm or udp, got 'tcp'"),
+    (118, {"USV_TRANSPORT": "udp"}, "error: USV_TRANSPORT=udp: 121 processes, more than the 120 its discovery reaches"),
+    (118, {}, "error: 121 processes: more than the 120 that UDP discovery reaches"),      # auto
 ])
-def test_bad_transport_starts_nothing(repo, tmp_path, followers, args, expect):
-    from usv_formation.bench import followers_scenario
+def test_bad_transport_starts_nothing(repo, tmp_path, followers, env, expect):
+    from tools.perf.bench import followers_scenario
     scen = followers_scenario(repo, followers, 1.0, tmp_path)
-    r = _run(repo, scen, "--out", tmp_path / "o", *args)
+    r = _run(repo, scen, "--out", tmp_path / "o", env=env)
     assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith(expect), r.stderr
     assert not any((tmp_path / "o").rglob("*.log")) and not _no_orphans()
 
@@ -123,7 +127,7 @@ def test_auto_transport_takes_udp_above_twenty_processes(repo, tmp_path):
     """The default transport: 19 followers one process each, recorded, is 22 processes, so
     UDP (the 3-vessel runs above, 5 processes, take shared memory); the run equals the
     headless one and its bag is whole."""
-    from usv_formation.bench import followers_scenario
+    from tools.perf.bench import followers_scenario
     scen = followers_scenario(repo, 19, 0.5, tmp_path)
     out = tmp_path / "out"
     r = _run(repo, scen, "--out", out, timeout=600)
@@ -217,70 +221,44 @@ def test_fleet_leader_run_is_two_processes_and_equals_headless(repo, tmp_path, l
 def test_cpus_pins_every_node(repo, tmp_path, line_path):
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 2.0\n")
-    r = _run(repo, p, "--no-record", "--cpus", "0", "--out", tmp_path / "out")
+    r = _run(repo, p, "--no-record", "--out", tmp_path / "out", env={"USV_CPUS": "0"})
     assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((tmp_path / "out" / "run_info.json").read_text())
-    assert info["cpu_affinity"] == [0] and all(v == 0 for v in info["missed_steps"].values())
+    assert all(v == 0 for v in info["missed_steps"].values())
+    for node in ("leader", "follower_1", "follower_2"):
+        assert "CPUs [0]" in (tmp_path / "out" / "logs" / f"{node}.log").read_text(), node
     assert_same_metrics(json.loads((tmp_path / "out" / "metrics.json").read_text()),
                         run_headless(load_scenario(p)).metrics, tol=0.0)
 
 
-@pytest.mark.parametrize("cpus, expect", [("x", "--cpus must be a CPU list"), ("0,", "--cpus must be a CPU list"),
-                                          ("4096", "--cpus 4096: not CPUs this machine lets us use")])
+@pytest.mark.parametrize("cpus, expect", [("x", "USV_CPUS must be a CPU list"), ("0,", "USV_CPUS must be a CPU list"),
+                                          ("4096", "USV_CPUS=4096: not CPUs this machine lets us use")])
 def test_cpus_refuses_what_is_not_a_cpu_list(repo, cpus, expect):
-    r = _run(repo, "scenarios/straight_triangle.yaml", "--cpus", cpus)
+    r = _run(repo, "scenarios/straight_triangle.yaml", env={"USV_CPUS": cpus})
     assert r.returncode == 2 and expect in r.stderr
 
 
-@pytest.mark.parametrize("flag, expect", [((), "(SCHED_OTHER, nice 10)"), (("--recorder-nice", "7"), "(SCHED_OTHER, nice 7)"),
-                                          (("--recorder-nice", "idle"), "(SCHED_IDLE, nice 0)")])
-def test_recorder_runs_at_the_priority_asked(repo, tmp_path, line_path, flag, expect):
+@pytest.mark.parametrize("env, expect", [({}, "(SCHED_OTHER, nice 10)"), ({"USV_RECORDER_NICE": "7"}, "(SCHED_OTHER, nice 7)"),
+                                         ({"USV_RECORDER_NICE": "idle"}, "(SCHED_IDLE, nice 0)")])
+def test_recorder_runs_at_the_priority_asked(repo, tmp_path, line_path, env, expect):
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 1.0\n")
-    r = _run(repo, p, *flag, "--out", tmp_path / "out")
+    r = _run(repo, p, "--out", tmp_path / "out", env=env)
     assert r.returncode == 0, r.stderr[-3000:]
     assert expect in (tmp_path / "out" / "logs" / "recorder.log").read_text()
     assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete
 
 
-def test_low_latency_holds_the_device_while_the_run_lasts(repo, tmp_path, line_path):
-    """--low-latency: the holder writes 0 us, the simulator records the bound in force, and the
-    holder is gone after the run (a file stands in for /dev/cpu_dma_latency)."""
-    p = tmp_path / "short.yaml"
-    p.write_text(f"base: {line_path}\nduration: 2.0\n")
-    dev = tmp_path / "cpu_dma_latency"
-    dev.write_bytes(struct.pack("<i", 2_000_000_000))
-    r = _run(repo, p, "--no-record", "--low-latency", "--out", tmp_path / "out", env={"USV_CPU_LATENCY_DEVICE": str(dev)})
-    assert r.returncode == 0, r.stderr[-3000:]
-    info = json.loads((tmp_path / "out" / "run_info.json").read_text())
-    assert info["cpu_dma_latency_us"] == 0 and all(v == 0 for v in info["missed_steps"].values())
-    assert_same_metrics(json.loads((tmp_path / "out" / "metrics.json").read_text()),
-                        run_headless(load_scenario(p)).metrics, tol=0.0)
-    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    assert "usv_sim.cpu_latency" not in ps and not _no_orphans()
-
-
-@pytest.mark.parametrize("args, env, expect", [
-    (["--low-latency"], {"USV_CPU_LATENCY_DEVICE": "/nonexistent/cpu_dma_latency"},
-     "error: --low-latency: cannot hold /nonexistent/cpu_dma_latency: No such file or directory"),
-    (["--low-latency", "--in-process"], {}, "--low-latency is for runs across processes, not --in-process"),
-])
-def test_low_latency_refuses_what_it_cannot_do(repo, tmp_path, args, env, expect):
-    r = _run(repo, "scenarios/straight_triangle.yaml", *args, "--out", tmp_path / "out", timeout=120, env=env)
-    assert r.returncode == 2 and expect in r.stderr, r.stderr[-2000:]
-    assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
-
-
 @pytest.mark.skipif(bool(fifo_unavailable(10)), reason="SCHED_FIFO needs root or CAP_SYS_NICE")
 def test_rt_priority_runs_the_nodes_under_sched_fifo(repo, tmp_path, line_path):
-    """--rt-priority 10: the nodes run under SCHED_FIFO 10, the recorder stays at nice 10, and
+    """USV_RT_PRIORITY=10: the nodes run under SCHED_FIFO 10, the recorder stays at nice 10, and
     the numbers are the headless run's."""
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 2.0\n")
-    r = _run(repo, p, "--rt-priority", "10", "--out", tmp_path / "out")
+    r = _run(repo, p, "--out", tmp_path / "out", env={"USV_RT_PRIORITY": "10"})
     assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((tmp_path / "out" / "run_info.json").read_text())
-    assert info["sched_policy"] == "SCHED_FIFO 10" and all(v == 0 for v in info["missed_steps"].values())
+    assert all(v == 0 for v in info["missed_steps"].values())
     assert "(SCHED_OTHER, nice 10)" in (tmp_path / "out" / "logs" / "recorder.log").read_text()
     for node in ("leader", "follower_1", "follower_2"):
         assert "SCHED_FIFO 10" in (tmp_path / "out" / "logs" / f"{node}.log").read_text(), node
@@ -296,9 +274,9 @@ def test_rt_priority_says_when_sched_fifo_is_refused(repo, tmp_path):
     fake.mkdir()
     (fake / "chrt").write_text("#!/bin/sh\necho 'chrt: failed to set pid 0 policy: Operation not permitted' >&2\nexit 1\n")
     (fake / "chrt").chmod(0o755)
-    r = _run(repo, "scenarios/straight_triangle.yaml", "--rt-priority", "10", "--out", tmp_path / "out", timeout=120,
-             env={"PATH": f"{fake}:{os.environ['PATH']}"})
-    assert r.returncode == 2 and "--rt-priority 10: SCHED_FIFO refused (needs root or CAP_SYS_NICE)" in r.stderr, r.stderr
+    r = _run(repo, "scenarios/straight_triangle.yaml", "--out", tmp_path / "out", timeout=120,
+             env={"PATH": f"{fake}:{os.environ['PATH']}", "USV_RT_PRIORITY": "10"})
+    assert r.returncode == 2 and "USV_RT_PRIORITY=10: SCHED_FIFO refused (needs root or CAP_SYS_NICE)" in r.stderr, r.stderr
     assert not _no_orphans() and not (tmp_path / "out" / "metrics.json").exists()
 
 
@@ -362,17 +340,13 @@ def _kill_script_mid_run(repo, args, env, log, started, after_kill=lambda: None)
 def test_nodes_end_when_the_script_is_killed(repo, tmp_path, line_path):
     """A SIGKILL of run_scenario.sh itself (a test's or the bench's timeout) gives its trap no
     chance: every process it started asked Linux to end it with the script (PR_SET_PDEATHSIG)
-    and ends within seconds, the recorder with a whole bag, the CPU-latency holder with the
-    device released (a file stands in for /dev/cpu_dma_latency)."""
+    and ends within seconds, the recorder with a whole bag."""
     p = tmp_path / "long.yaml"
     p.write_text(f"base: {line_path}\nduration: 600.0\n")
-    dev = tmp_path / "cpu_dma_latency"
-    dev.write_bytes(struct.pack("<i", 2_000_000_000))
     out = tmp_path / "out"
-    children, left = _kill_script_mid_run(repo, [p, "--out", out, "--low-latency"],
-                                          {"USV_CPU_LATENCY_DEVICE": str(dev)},
+    children, left = _kill_script_mid_run(repo, [p, "--out", out], {},
                                           out / "logs" / "recorder.log", "ready")   # every node up, stepping
-    assert len(children) >= 6          # cpu_latency, recorder, leader, 2 followers, simulator
+    assert len(children) >= 6          # the reaper, recorder, leader, 2 followers, simulator
     assert not left, f"still running after their script was killed: {left}"
     assert read_bag(out / "straight_triangle.mcap").complete
 
@@ -403,17 +377,20 @@ def test_a_process_that_ignores_sigterm_is_killed_after_its_script(repo, tmp_pat
 
 
 def _take_domains(repo, tmp_path, n=1, hold=()):
-    """scripts/domain.sh in n shells in a row, while this test holds the ids in `hold`:
-    each shell's (stdout: the id it took, stderr, return code)."""
+    """The launcher's domain choice in n processes in a row, while this test holds the ids
+    in `hold`: each process's (stdout: the id it took, stderr, return code)."""
     import fcntl
+    import sys
     lockdir = tmp_path / "usv_formation_domains"
     lockdir.mkdir(exist_ok=True)
     held = [open(lockdir / f"{i}.lock", "w") for i in hold]
     for f in held:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    take = ("import sys\nfrom usv_formation.launcher import take_free_domain\n"
+            "try:\n    print(take_free_domain()[0])\n"
+            "except RuntimeError as exc:\n    sys.exit(f'error: {exc}')\n")
     try:
-        runs = [subprocess.run(["bash", "-c", f"set -euo pipefail; source {repo}/scripts/domain.sh; "
-                                "take_free_domain; echo $ROS_DOMAIN_ID"], env=dict(os.environ, TMPDIR=str(tmp_path)),
+        runs = [subprocess.run([sys.executable, "-c", take], env=dict(os.environ, TMPDIR=str(tmp_path)),
                                capture_output=True, text=True, timeout=30) for _ in range(n)]
     finally:
         for f in held:
@@ -422,7 +399,7 @@ def _take_domains(repo, tmp_path, n=1, hold=()):
 
 
 def test_runs_take_domain_ids_in_turn(repo, tmp_path):
-    """run_scenario.sh without ROS_DOMAIN_ID: each run takes the first free id of 1..100
+    """A run without ROS_DOMAIN_ID: each takes the first free id of 1..100
     after the one the run before took, so consecutive runs do not share a domain."""
     ids = lambda *a, **k: [out for out, _, _ in _take_domains(repo, tmp_path, *a, **k)]  # noqa: E731
     assert ids(3) == ["1", "2", "3"]
@@ -443,7 +420,7 @@ def test_bench_stops_a_stuck_run_instead_of_waiting_for_ever(tmp_path, bench_sig
     when the bench itself has SIGINT ignored (started with `nohup ... &`), which its
     children would inherit (a bash script cannot trap a signal ignored at its start)."""
     import signal
-    from usv_formation.bench import multiprocess_rtf
+    from tools.perf.bench import multiprocess_rtf
     fake = tmp_path / "repo" / "scripts"
     fake.mkdir(parents=True)
     (fake / "run_scenario.sh").write_text("#!/bin/bash\ntrap 'echo interrupted; kill $!; exit 130' INT\nsleep 600 & wait\n")
@@ -472,7 +449,7 @@ echo '{{"real_time_factor": 5.0}}' > "$out/run_info.json"
 def test_bench_runs_a_failed_measurement_once_more_then_goes_on(tmp_path, fails, value, lost):
     """bench.py: a run that fails is run again (RETRIES); one that fails every time gives
     None, its key in `lost` and every attempt's error, instead of ending the bench."""
-    from usv_formation.bench import RETRIES, Attempts, multiprocess_rtf
+    from tools.perf.bench import RETRIES, Attempts, multiprocess_rtf
     assert RETRIES == 1
     fake = tmp_path / "repo" / "scripts"
     fake.mkdir(parents=True)
@@ -491,7 +468,7 @@ def test_bench_runs_a_failed_measurement_once_more_then_goes_on(tmp_path, fails,
 def test_bench_does_not_take_a_degraded_run_for_a_measurement(tmp_path):
     """A run the simulator finished without some vessels (nodes hung at start-up, zero
     thrust for them) exits 0, but its real-time factor is not the graph's: a failure."""
-    from usv_formation.bench import Attempts, multiprocess_rtf
+    from tools.perf.bench import Attempts, multiprocess_rtf
     fake = tmp_path / "repo" / "scripts"
     fake.mkdir(parents=True)
     (fake / "run_scenario.sh").write_text(
@@ -508,7 +485,7 @@ def test_bench_does_not_take_a_degraded_run_for_a_measurement(tmp_path):
 def test_bench_report_prints_failed_measurements_and_names_them():
     """A bench whose every run failed still prints its whole table, 'failed' in each cell."""
     from collections import defaultdict
-    from usv_formation.bench import report
+    from tools.perf.bench import report
     res = defaultdict(lambda: None, montecarlo_run_duration_s=200.0, failed_keys=["followers_50_rtf"],
                       failed_attempts=[{"key": "followers_50_rtf", "attempt": 1, "error": "stuck"},
                                        {"key": "followers_50_rtf", "attempt": 2, "error": "stuck"},
@@ -531,7 +508,7 @@ def test_fleet_needs_an_unrecorded_run(repo, args, expect):
 
 def test_cpu_latency_held_asks_for_zero_and_says_why_it_cannot(tmp_path, monkeypatch):
     """bench.py's chain probe holds the bound in-process: cpu_latency.held()."""
-    from usv_sim import cpu_latency
+    from tools.perf import cpu_latency
     dev = tmp_path / "cpu_dma_latency"
     dev.write_bytes(struct.pack("<i", 2_000_000_000))
     monkeypatch.setenv("USV_CPU_LATENCY_DEVICE", str(dev))
@@ -547,17 +524,17 @@ def test_cpu_latency_held_asks_for_zero_and_says_why_it_cannot(tmp_path, monkeyp
 
 def test_repeat_test_counts_passes_and_failures(repo, tmp_path):
     ok = "tests/test_blocks.py::test_observer_stable_for_any_bandwidth"
-    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "2", ok], cwd=repo,
+    r = subprocess.run([str(repo / "tools" / "perf" / "repeat_test.sh"), "-n", "2", ok], cwd=repo,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "run 2 of 2: passed" in r.stdout and f"2 of 2 runs passed: {ok}" in r.stdout
     bad = tmp_path / "test_always_fails.py"
     bad.write_text("def test_fails():\n    assert False\n")
-    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "2", str(bad)], cwd=repo,
+    r = subprocess.run([str(repo / "tools" / "perf" / "repeat_test.sh"), "-n", "2", str(bad)], cwd=repo,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 1 and "0 of 2 runs passed" in r.stdout and "run 1 of 2: FAILED" in r.stdout
     log = r.stdout.split("FAILED (")[1].split(")")[0]
     assert "assert False" in open(log).read()
-    r = subprocess.run([str(repo / "scripts" / "repeat_test.sh"), "-n", "0", ok], cwd=repo,
+    r = subprocess.run([str(repo / "tools" / "perf" / "repeat_test.sh"), "-n", "0", ok], cwd=repo,
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "-n must be a whole number >= 1, got '0'" in r.stderr

@@ -7,11 +7,11 @@ import subprocess
 import pytest
 
 from rosutil import private_domain
-from usv_formation import chain_probe
+from tools.perf import chain_probe
 from usv_formation.core.batch import run_batch
 from usv_formation.core.runner import run_headless
 from usv_formation.generate import generate, slot
-from usv_sim.core.scenario import load_scenario, parse_scenario
+from usv_formation.scenario import load_scenario, parse_scenario
 
 
 @pytest.mark.parametrize("shape", ["v", "line", "column"])
@@ -105,7 +105,7 @@ def test_chain_probe_steps_the_graph_messages_lock_step(monkeypatch, typed):
 def test_bench_measures_cost_with_duration(repo, tmp_path):
     """bench's cost-with-duration rows: each duration headless and through run_scenario.sh,
     recorded and not; the script's whole wall time holds its stepping time and more."""
-    from usv_formation.bench import duration_costs
+    from tools.perf.bench import duration_costs
     rows = duration_costs(repo, tmp_path, durations=(1.0, 2.0))
     assert list(rows) == ["1", "2"]
     for d, row in rows.items():
@@ -116,8 +116,8 @@ def test_bench_measures_cost_with_duration(repo, tmp_path):
 
 def test_recorder_study_measures_every_topic_set(repo, tmp_path):
     """recorder_study: each way once, its messages per step, medians and overheads."""
-    from usv_formation.bench import Attempts
-    from usv_formation.recorder_study import SETS, report, study
+    from tools.perf.bench import Attempts
+    from tools.perf.recorder_study import SETS, report, study
     res = study(repo, 1, 1.0, tmp_path, Attempts())
     assert res["per_step_messages"] == {"none": 0, "all": 15, "lockstep": 10, "diagnostics": 5}
     assert all(len(res["runs"][w]) == 1 and res["median_rtf"][w] > 0 for w in SETS)
@@ -141,7 +141,7 @@ def test_recorder_study_works_out_what_a_message_costs():
     overhead allows: by hand, 10x unrecorded is 1000 us a step at 100 Hz; 8x with 15
     messages is 1250 us, 250/15 us each; 9x with 10 is 1111.1 us, 111.1/10 us each; the
     budget is 1000 (1/0.9 - 1) = 111.1 us. A failed way has no cost."""
-    from usv_formation.recorder_study import message_costs
+    from tools.perf.recorder_study import message_costs
     c = message_costs({"none": 10.0, "all": 8.0, "lockstep": 9.0, "diagnostics": None},
                       {"none": 0, "all": 15, "lockstep": 10, "diagnostics": 5}, 0.01)
     assert c["unrecorded_step_us"] == pytest.approx(1000.0)
@@ -153,7 +153,7 @@ def test_recorder_study_works_out_what_a_message_costs():
 @pytest.mark.parametrize("content, expect", [("not json", "Expecting value"), ("[1, 2]", "not a JSON object"),
                                              ('{"case": "straight_triangle"}', "no key 'median_rtf'")])
 def test_recorder_study_report_of_a_bad_file_says_so(tmp_path, capsys, content, expect):
-    from usv_formation.recorder_study import main
+    from tools.perf.recorder_study import main
     p = tmp_path / "s.json"
     p.write_text(content)
     assert main(["--report", str(p)]) == 2
@@ -167,7 +167,7 @@ def test_recorder_study_report_of_a_bad_file_says_so(tmp_path, capsys, content, 
                                           (["--duration", "-1"], "--duration must be in (0, 3600] sim seconds"),
                                           (["--rt-priority", "100"], "--rt-priority must be in 1..99 (0: off), got 100")])
 def test_recorder_study_refuses_bad_arguments(args, expect, capsys):
-    from usv_formation.recorder_study import main
+    from tools.perf.recorder_study import main
     with pytest.raises(SystemExit) as e:
         main(args)
     assert e.value.code == 2 and expect in capsys.readouterr().err

@@ -1,16 +1,10 @@
 """Scenario files: the paper's tables as loaded, and one clear error per kind of bad input."""
 import math
-from dataclasses import fields
 from pathlib import Path
 
 import pytest
 
-from usv_formation.core.dssmc import Gains
-from usv_sim.core.scenario import GAIN_BOUNDS, ScenarioError, load_scenario, parse_scenario, read_scenario_data
-
-
-def test_gain_names_match_controller():
-    assert set(GAIN_BOUNDS) == {f.name for f in fields(Gains)}
+from usv_formation.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
 
 
 def test_circle_parallel_is_table_1_and_2(circle_path):

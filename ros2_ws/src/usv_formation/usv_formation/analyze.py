@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
-from usv_sim.nodes.messages import TRUTH_TOPIC, truth_of
+from usv_transport.messages import TRUTH_TOPIC, truth_of
 
 from .bag.reader import BagContents, BagError, read_bag
 from .cli import out_folder

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import yaml
 
-from usv_sim.core.scenario import ScenarioError, check_number, load_scenario, read_scenario_data
+from usv_sim.core.strict_yaml import check_number
+from usv_formation.scenario import ScenarioError, load_scenario, read_scenario_data
 
 
 def slot(shape: str, i: int, spacing: float) -> tuple[float, float]:

@@ -10,7 +10,7 @@ import sys
 import time
 
 from usv_sim.core.plant import DivergenceError
-from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_formation.scenario import ScenarioError, load_scenario
 
 from usv_sim.core.metrics import summary_table, write_metrics
 from .cli import out_folder

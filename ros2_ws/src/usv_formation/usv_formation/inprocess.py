@@ -18,8 +18,8 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from usv_sim.core.metrics import summary_table
-from usv_sim.core.scenario import ScenarioError, load_scenario
-from usv_sim.nodes.common import NodeSetupError, make_executor, spin_until_done
+from usv_formation.scenario import ScenarioError, load_scenario
+from usv_transport.node import NodeSetupError, make_executor, spin_until_done
 from usv_sim.nodes.simulator_node import SimulatorNode
 
 from .cli import out_folder

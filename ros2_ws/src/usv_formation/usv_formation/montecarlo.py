@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from usv_sim.core.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
+from usv_formation.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
 
 from .cli import out_folder
 from .core.batch import run_batch

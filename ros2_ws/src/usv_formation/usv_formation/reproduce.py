@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_formation.scenario import ScenarioError, load_scenario
 
 from usv_sim.core.metrics import write_metrics
 from .cli import caller_path, out_folder

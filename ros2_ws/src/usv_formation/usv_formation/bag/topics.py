@@ -1,17 +1,13 @@
 """Which topics a run's graph publishes, and the subset a recorder is asked to keep.
 
-`python -m usv_formation.bag.topics SCENARIO.yaml REGEX` checks REGEX against the
-scenario's topics as the recorder would and prints the topics it keeps, one per line;
-exit 2 with one line naming the problem (run_scenario.sh --record-topics calls it
-before it starts any node).
+The launcher checks `--record-topics REGEX` here (selected_topics) before it starts
+any node, as the recorder will apply it.
 """
 from __future__ import annotations
 
 import re
-import sys
 
-from usv_sim.core.scenario import ScenarioError, load_scenario
-from usv_sim.nodes.messages import TRUTH_TOPIC
+from usv_transport.messages import TRUTH_TOPIC
 
 VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
     "odom": "nav_msgs/msg/Odometry",
@@ -60,24 +56,3 @@ def selected_topics(scenario, regex: str) -> tuple[dict[str, str], set[str]]:
         raise ValueError(f"'{regex}' matches none of the per-step topics of scenario '{scenario.name}' "
                          f"({', '.join(sorted(per_step))}); the recorder needs at least one")
     return topics, per_step & set(topics)
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2:
-        print("usage: python -m usv_formation.bag.topics SCENARIO.yaml REGEX", file=sys.stderr)
-        return 2
-    try:
-        topics, _ = selected_topics(load_scenario(argv[0]), argv[1])
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:
-        print(f"error: --record-topics {exc}", file=sys.stderr)
-        return 2
-    print("\n".join(sorted(topics)))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -14,7 +14,7 @@ is one control period:
   8. yaw law: s2, r'_d, tau_r                           eq. (25), (33)-(36)
   9. magnitude and rate limits; observer update
 
-Derived forms used where the printed equations carry slips (paper-notes.md):
+Derived forms used where the printed equations carry slips (docs/method.md):
   eq. (24)/(36) compensate with the estimate d_hat, not the error d_tilde;
   eq. (27)/(28) bracket starts with x''_fd / y''_fd;
   eq. (32)/(34) use r X'_u (not r X_p) and -v''_f (not -v'_f);
@@ -46,30 +46,47 @@ from .lvtd import TrackingDifferentiator
 from .observer import DisturbanceObserver
 
 
+def _gain(default: float, unit: str, positive: bool):
+    return dataclasses.field(default=default, metadata={"unit": unit, "positive": positive})
+
+
 @dataclass(frozen=True)
 class Gains:
-    """Controller parameters of Tables 2 and 4 (units for the paper's SI model)."""
+    """Controller parameters of Tables 2 and 4 (units for the paper's SI model).
 
-    k1: float = 4.0          # virtual-velocity gain, x [m/s], eq. (18)
-    k2: float = 4.0          # virtual-velocity gain, y [m/s], eq. (18)
-    C: float = 10.0          # smoothing constant of W [m^2], eq. (18)
-    T1: float = 0.1          # alpha_u filter time constant [s], eq. (21)
-    T2: float = 0.1          # p filter time constant [s], eq. (29)
-    lambda1: float = 1e-4    # surge integral weight [1/s], eq. (19)
-    lambda2: float = 25.0    # sway error weight [1/s], eq. (25)
-    lambda3: float = 0.55    # sway integral weight [1/s^2], eq. (25)
-    eta1: float = 0.1        # surge reaching gain [1/s], eq. (23)
-    eta2: float = 0.1        # yaw reaching gain [1/s], eq. (33)
-    eps1: float = 0.01       # surge switching gain [m/s^2], eq. (23)
-    eps2: float = 0.01       # yaw switching gain [m/s^3], eq. (33)
+    Each field's metadata holds its unit and its bound: `positive` (> 0) or not (>= 0);
+    every gain is at most GAIN_MAX.  The scenario file and the nodes' parameters are
+    checked against these (config.py).
+    """
+
+    k1: float = _gain(4.0, "m/s", True)          # virtual-velocity gain, x, eq. (18)
+    k2: float = _gain(4.0, "m/s", True)          # virtual-velocity gain, y, eq. (18)
+    C: float = _gain(10.0, "m^2", True)          # smoothing constant of W, eq. (18)
+    T1: float = _gain(0.1, "s", True)            # alpha_u filter time constant, eq. (21)
+    T2: float = _gain(0.1, "s", True)            # p filter time constant, eq. (29)
+    lambda1: float = _gain(1e-4, "1/s", False)   # surge integral weight, eq. (19)
+    lambda2: float = _gain(25.0, "1/s", True)    # sway error weight, eq. (25)
+    lambda3: float = _gain(0.55, "1/s^2", False)  # sway integral weight, eq. (25)
+    eta1: float = _gain(0.1, "1/s", True)        # surge reaching gain, eq. (23)
+    eta2: float = _gain(0.1, "1/s", True)        # yaw reaching gain, eq. (33)
+    eps1: float = _gain(0.01, "m/s^2", False)    # surge switching gain, eq. (23)
+    eps2: float = _gain(0.01, "m/s^3", False)    # yaw switching gain, eq. (33)
 
 
 GAIN_NAMES = tuple(f.name for f in fields(Gains))
+GAIN_MAX = 1e6
+
+# The inner terms of one control period, by name, in this order: what `terms` holds, what
+# the C kernel writes (dssmc_native.c's `terms` enum) and what a node publishes on
+# `control_terms`.  The one list of them.
+TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p",
+              "X_p_dot", "v_dot", "v_ddot", "r_dot_d", "d_hat_u", "d_hat_v", "d_hat_r", "tau_u_raw",
+              "tau_r_raw")
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """What Tables 2/4 do not give; defaults from paper-notes.md (a starting point)."""
+    """What Tables 2/4 do not give; defaults documented in docs/method.md (a starting point)."""
 
     observer_bandwidth: tuple[float, float, float] = (10.0, 10.0, 10.0)   # L_u, L_v, L_r [1/s]
     lvtd_rr: float = 30.0            # LVTD parameter rr [1/s], eq. (35)

@@ -3,7 +3,7 @@
  * A twin of the Python reference: DSSMCController.step/_start/_alpha_and_p
  * (dssmc.py), DisturbanceObserver (observer.py), FirstOrderFilter (filters.py)
  * and TrackingDifferentiator (lvtd.py).  Read those for the maths and the
- * corrections of paper-notes.md; every expression here keeps their operations and
+ * corrections listed in docs/method.md; every expression here keeps their operations and
  * their order, so the commands are equal bit for bit (tests/test_native.py).
  * Compiled by usv_sim/core/native.py with -ffp-contract=off, without -ffast-math.
  */

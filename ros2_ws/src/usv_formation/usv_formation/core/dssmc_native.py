@@ -20,19 +20,13 @@ from usv_sim.core import native
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.model import VesselParams, body_acceleration
 
-from .dssmc import GAIN_NAMES, ControllerConfig, Gains
+from .dssmc import GAIN_NAMES, TERM_NAMES, ControllerConfig, Gains
 from .lvtd import TrackingDifferentiator
 from .observer import DisturbanceObserver
 
 _C_SOURCE = Path(__file__).resolve().parent / "dssmc_native.c"
 
-# the order of the C's `terms` enum, and of the dict DSSMCController.step builds
-TERM_ORDER = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p",
-              "X_p_dot", "v_dot", "v_ddot", "r_dot_d", "d_hat_u", "d_hat_v", "d_hat_r", "tau_u_raw",
-              "tau_r_raw")
-
-
-_D_HAT = slice(TERM_ORDER.index("d_hat_u"), TERM_ORDER.index("d_hat_r") + 1)
+_D_HAT = slice(TERM_NAMES.index("d_hat_u"), TERM_NAMES.index("d_hat_r") + 1)
 _SIGNATURES = {"usv_dssmc_step": (None, [ctypes.c_void_p] * 6),
                "usv_dssmc_sizes": (ctypes.c_int, [ctypes.c_int])}
 
@@ -57,6 +51,9 @@ class NativeDSSMCController:
             TrackingDifferentiator(config.lvtd_rr, dt)
         self._obs_constants = (*obs.L_d, *obs.decay)
         n_cfg, n_st, n_terms = (self._lib.usv_dssmc_sizes(i) for i in range(3))
+        if n_terms != len(TERM_NAMES):
+            raise native.NativeBuildError(f"dssmc_native.c writes {n_terms} terms, dssmc.TERM_NAMES names "
+                                          f"{len(TERM_NAMES)}: the two lists differ")
         self._cfg, self._st = np.zeros(n_cfg), np.zeros(n_st)
         self._state, self._ref, self._tau, self._terms = np.zeros(6), np.zeros(6), np.zeros(2), np.zeros(n_terms)
         self._write_config()
@@ -92,7 +89,7 @@ class NativeDSSMCController:
     @property
     def terms(self) -> dict[str, float]:
         """The inner terms of the last step, by name (as DSSMCController.terms)."""
-        return dict(zip(TERM_ORDER, self._terms.tolist()))
+        return dict(zip(TERM_NAMES, self._terms.tolist()))
 
     @property
     def d_hat(self) -> tuple[float, float, float]:

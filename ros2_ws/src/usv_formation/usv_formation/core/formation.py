@@ -1,12 +1,20 @@
 """The formation's control side, assembled from a scenario: one leader, N followers.
 
 `LeaderControl` tracks the reference path; `FollowerControl` tracks eq. (6) from
-the leader's actual pose.  The headless runner and the ROS nodes both call these
-two classes, so a lock-step ROS run computes exactly what the headless run does.
+the leader's actual pose.  `Formation.step` is one control step of the whole
+formation (measure, leader, the leader's state as sent over ROS, followers): the
+headless runner, the Monte Carlo batch and the fleet node call it, and the leader and
+follower nodes call the same two classes, so a lock-step ROS run computes exactly
+what the headless run does.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
+
 from usv_sim.core.scenario import Scenario, VesselSpec
+from usv_transport.frames import PSI, heading_roundtrip
 
 from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .dssmc_native import NativeDSSMCController, native_lib
@@ -86,3 +94,101 @@ class FollowerControl:
             leader = leader._replace(r_dot=0.0 * leader.r_dot)   # keeps a batch's array shape
         ref = follower_reference(leader, *self.offset)
         return self.controller.step(state, ref), ref
+
+
+class FormationStep(NamedTuple):
+    """One step's outputs, one row per vessel steered (the leader first, if steered).
+
+    Scalar: tau (n, 2) [N, N m], desired (n, 2) [m; world]; a batch of R runs (ARRAY_MATH):
+    (R, n, 2).  `leader` is the leader's state as the followers received it (its heading
+    through a quaternion), None when the leader is steered elsewhere.
+    """
+
+    tau: np.ndarray
+    desired: np.ndarray
+    leader: LeaderState | None
+
+
+class Formation:
+    """The control side of a whole formation, one step at a time.
+
+    `measured` holds every vessel's measured state, in the scenario's vessel order:
+    shape (V, 6) for one run, (R, V, 6) for a batch of R runs (`xp=ARRAY_MATH`).  A
+    controller receives a state as odometry carries it, so each heading goes through a
+    quaternion (usv_transport.frames), exactly as over ROS.
+
+    `followers`: the names of the followers steered here (default: all);
+    `with_leader=False`: the leader is steered elsewhere (the fleet node beside a
+    leader node) and `step` takes the leader's state as received.
+    """
+
+    def __init__(self, scenario: Scenario, lvtd: bool | None = None, xp=SCALAR_MATH,
+                 followers: list[str] | None = None, with_leader: bool = True):
+        names = [v.name for v in scenario.vessels]
+        followers = [v.name for v in scenario.followers] if followers is None else list(followers)
+        self.leader = LeaderControl(scenario, lvtd, xp) if with_leader else None
+        self.followers = [FollowerControl(scenario, scenario.vessel(nm), lvtd, xp) for nm in followers]
+        self.follower_rows = [names.index(nm) for nm in followers]
+        # the rows of the outputs: the leader's first (if steered here), then the followers'
+        self.rows = ([0] if with_leader else []) + self.follower_rows
+        self.dt = scenario.control_period
+
+    @property
+    def controllers(self) -> list:
+        """Each steered vessel's DSSMC, in the order of `rows`."""
+        return ([self.leader.controller] if self.leader else []) + [f.controller for f in self.followers]
+
+    def reset(self) -> None:
+        for c in self.controllers:
+            c.reset()
+
+    def step(self, k: int, measured, leader: LeaderState | None = None) -> FormationStep:
+        """Step k (t = k h): every steered vessel's command and desired point.
+
+        `leader`: the leader's state as received (needed, and only allowed, when the
+        leader is steered elsewhere).
+        """
+        received = _as_received(np.asarray(measured, float))
+        tau, desired = [], []
+        if self.leader is not None:
+            if leader is not None:
+                raise ValueError("Formation.step: the leader is steered here; do not pass its state")
+            tau0, ref0, ls = self.leader.step(k * self.dt, _row(received, 0))
+            # the followers receive the leader's heading through a quaternion, as over ROS
+            leader = ls._replace(psi=heading_roundtrip(ls.psi))
+            tau.append(tau0)
+            desired.append((ref0.x, ref0.y))
+        elif leader is None:
+            raise ValueError("Formation.step: the leader is steered elsewhere; pass its state")
+        for f, i in zip(self.followers, self.follower_rows):
+            tau_i, ref = f.step(_row(received, i), leader)
+            tau.append(tau_i)
+            desired.append((ref.x, ref.y))
+        runs = received.shape[0] if received.ndim == 3 else None
+        return FormationStep(_stack(tau, runs), _stack(desired, runs), leader if self.leader else None)
+
+
+def _as_received(measured: np.ndarray) -> np.ndarray:
+    """Every heading through a quaternion (the same formula for one run and a batch)."""
+    out = measured.copy()
+    out[..., PSI] = heading_roundtrip(out[..., PSI]) if out.ndim > 2 else [heading_roundtrip(float(p))
+                                                                          for p in out[:, PSI]]
+    return out
+
+
+def _row(received: np.ndarray, i: int):
+    """Vessel i's state as the controller takes it: a tuple of floats (one run) or of (R,) arrays."""
+    if received.ndim == 2:
+        return tuple(received[i].tolist())
+    return tuple(received[:, i, c] for c in range(6))
+
+
+def _stack(pairs: list, runs: int | None) -> np.ndarray:
+    """[(a, b) per vessel] -> (n, 2); for a batch of R runs, a and b are (R,) arrays (or one
+    value for all, as the leader's path point) -> (R, n, 2)."""
+    if runs is None:
+        return np.array(pairs, float).reshape(len(pairs), 2)
+    out = np.empty((runs, len(pairs), 2))
+    for j, (a, b) in enumerate(pairs):
+        out[:, j, 0], out[:, j, 1] = a, b
+    return out

@@ -1,6 +1,6 @@
 """Nonlinear disturbance observer (NDO), eq. (8)-(13), one per vessel.
 
-Derived form (shared/notes/paper-notes.md; eq. (9) as printed has a stray dot):
+Derived form (docs/method.md; eq. (9) as printed has a stray dot):
     d_hat = Z + L M v                                     (eq. 9, line 1)
     Z'    = -L d_hat - L (-C(v) v - D(v) v + tau)         (eq. 9, line 2)
 so that d_hat' = L (d - d_hat): each axis estimate is the true disturbance through

@@ -9,10 +9,12 @@ when anything subscribes to it.
 
 Steps are identified by their stamp (messages.StepClock).  The same step received
 twice (the simulator's retry) is answered again from a cache, bit for bit; a step
-older than the last one means the simulator restarted, and the controller resets.
+older than the last one means the simulator restarted, and the controller resets
+(usv_transport.lockstep.StepAnswers).
 """
 from __future__ import annotations
 
+import os
 import time
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -21,14 +23,15 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from usv_sim.core.scenario import GAIN_BOUNDS, load_scenario
-from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import (PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, sched_policy,
-                                  subscribe_decoded)
+from usv_transport import messages as msg
+from usv_transport.lockstep import StepAnswers
+from usv_transport.node import DeclaredParameters, NodeSetupError, sched_policy, subscribe_decoded
+from usv_transport.qos import PUBLISH_QOS, STEP_QOS
 
-TERM_NAMES = ("d_hat_u", "d_hat_v", "d_hat_r",            # the observer's estimate, eq. (9)
-              "xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u", "X_u_dot", "X_p", "X_p_dot",
-              "v_dot", "v_ddot", "r_dot_d", "tau_u_raw", "tau_r_raw")
+from ..core.config import GAIN_FIELDS, check_gain
+from ..core.dssmc import GAIN_MAX, TERM_NAMES
+from ..scenario import load_scenario
+
 
 
 class ControllerNode(Node):
@@ -55,9 +58,9 @@ class ControllerNode(Node):
                                  f"{self.scenario.source}, not a {self.role}")
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
         self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
-        for g, (strict, unit) in GAIN_BOUNDS.items():
-            p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{unit}] (Tables 2/4); settable at run time",
-                      0.0, 1e6, dynamic=True)
+        for g, meta in GAIN_FIELDS.items():
+            p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{meta['unit']}] (Tables 2/4); settable at run time",
+                      0.0, GAIN_MAX, dynamic=True)
         self.clock = msg.StepClock(self.scenario.control_period)
 
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
@@ -65,9 +68,8 @@ class ControllerNode(Node):
         self.terms_pub = self.create_publisher(JointState, "control_terms", PUBLISH_QOS)
         subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.last_k = -1
         self._readers: dict = {}                  # diagnostics publisher -> its matched subscriptions
-        self._cache: list = []        # (publisher, message) of the last answered step
+        self.answers = StepAnswers(self._publish, self._restarted)    # cache: [(publisher, message)]
 
     # --- subclass interface -------------------------------------------------------
     @property
@@ -83,19 +85,17 @@ class ControllerNode(Node):
 
     # --- shared mechanics ----------------------------------------------------------
     def mode(self) -> str:
-        """For the start-up line: lock-step or real time, and the process's scheduling."""
-        return f"{'lock-step' if self.lockstep else 'real time'}, {sched_policy()}"
+        """For the start-up line: lock-step or real time, the process's scheduling and CPUs."""
+        return f"{'lock-step' if self.lockstep else 'real time'}, {sched_policy()}, CPUs {sorted(os.sched_getaffinity(0))}"
 
-    def new_step(self, k: int) -> bool:
-        """True if step k is to be computed; answers a repeated step from the cache."""
-        if k == self.last_k:
-            for pub, m in self._cache:
-                pub.publish(m)
-            return False
-        if k < self.last_k:
-            self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
-            self.reset()
-        return True
+    @staticmethod
+    def _publish(out) -> None:
+        for pub, m in out:
+            pub.publish(m)
+
+    def _restarted(self, k: int, last_k: int) -> None:
+        self.get_logger().warning(f"step {k} after step {last_k}: the simulator restarted; resetting")
+        self.reset()
 
     def answer(self, k: int, tau, ref, first=()) -> None:
         """Publish step k's outputs (`first` before the command), diagnostics last; cache them."""
@@ -105,9 +105,8 @@ class ControllerNode(Node):
         if self.readers(self.terms_pub, k):              # the terms' dict only when someone reads it
             t = self.controller.terms
             out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
-        for pub, m in out:
-            pub.publish(m)
-        self._cache, self.last_k = out, k
+        self._publish(out)
+        self.answers.answered(k, out)
         self.last_answer_wall = time.monotonic()
 
     def readers(self, pub, k: int) -> int:
@@ -122,11 +121,11 @@ class ControllerNode(Node):
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {}
         for prm in params:
-            if prm.name in GAIN_BOUNDS:
-                strict = GAIN_BOUNDS[prm.name][0]
+            if prm.name in GAIN_FIELDS:
                 value = float(prm.value)
-                if strict and not value > 0.0:
-                    reason = f"{prm.name} must be > 0, got {value:g}; keeping {getattr(self.controller.g, prm.name):g}"
+                why = check_gain(prm.name, value)
+                if why:
+                    reason = f"{why}; keeping {getattr(self.controller.g, prm.name):g}"
                     self.get_logger().warning(f"refused: {reason}")
                     return SetParametersResult(successful=False, reason=reason)
                 changes[prm.name] = value

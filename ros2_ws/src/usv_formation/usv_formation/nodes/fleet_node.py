@@ -13,9 +13,8 @@ large formation's time goes (docs/performance.md).
 
 With `--with-leader` it steers the leader too (LeaderControl, as the leader node does),
 so no leader node runs and the leader's state never leaves the process: per step the
-node computes the leader, passes its state to the followers exactly as the headless
-runner does (heading through a quaternion, world.heading_roundtrip) and answers for
-all of them in one `/fleet/cmd`.  A lock-step run is then two processes and two
+node runs Formation.step, exactly as the headless runner does, and answers for all of
+them in one `/fleet/cmd`.  A lock-step run is then two processes and two
 messages per step.  It publishes the leader's `formation_state` and `leader_pose`
 while anything subscribes (tools).
 
@@ -33,22 +32,21 @@ import sys
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from usv_sim.core.scenario import load_scenario
-from usv_sim.core.world import as_measured, heading_roundtrip
-from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, DeclaredParameters, NodeSetupError, pop_flag, pop_option, run_node
+from usv_formation.scenario import ScenarioError, load_scenario
+from usv_transport.frames import as_measured
+from usv_transport.lockstep import StepAnswers, StepPairs
+from usv_transport import messages as msg
+from usv_transport.qos import LATCHED, PUBLISH_QOS, STEP_QOS
+from usv_transport.node import DeclaredParameters, NodeSetupError, pop_flag, pop_option, run_node
 
-from ..core.formation import FollowerControl, LeaderControl
+from ..core.formation import Formation
 from ..core.geometry import LeaderState
-from .follower_node import LeaderWatch, StepPairs, group_names, scenario_argument, subscribe_leader_state
+from .follower_node import LeaderWatch, group_names, scenario_argument, subscribe_leader_state
 
-MEMBERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class FleetNode(Node):
@@ -71,19 +69,16 @@ class FleetNode(Node):
         names = group_names(s, "", "fleet") if names is None else names
         if not names and not with_leader:
             raise NodeSetupError("fleet: no follower to steer")
-        all_names = [v.name for v in s.vessels]
         self.names = names
-        self.cores = [FollowerControl(s, s.vessel(nm), self.lvtd) for nm in names]
-        self.leader = LeaderControl(s, self.lvtd) if with_leader else None
-        self.leader_index = all_names.index(s.leader.name)
-        self.follower_indices = np.array([all_names.index(nm) for nm in names], dtype=int)
+        self.formation = Formation(s, self.lvtd, followers=names, with_leader=with_leader)
+        self.with_leader = with_leader
         # the rows of /fleet/cmd: the leader's first (with_leader), then the followers'
-        self.indices = np.concatenate([[self.leader_index] if with_leader else [], self.follower_indices]).astype(int)
-        self.n_vessels = len(all_names)
+        self.indices = np.array(self.formation.rows, dtype=int)
+        self.n_vessels = len(s.vessels)
         self.clock = msg.StepClock(s.control_period)
 
         self.cmd_pub = self.create_publisher(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, PUBLISH_QOS)
-        members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, MEMBERS_QOS)
+        members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, LATCHED)
         members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
         self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS, raw=True)
         if with_leader:
@@ -92,16 +87,15 @@ class FleetNode(Node):
         else:
             subscribe_leader_state(self, leader_topic, self.clock, self._on_leader)
         self.pairs = StepPairs()                    # lock-step: fleet states and the leader's state
+        self.answers = StepAnswers(lambda data: self.cmd_pub.publish(data), self._restarted)  # cache: /fleet/cmd
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
-        self.last_k = -1
-        self._cache: bytes | None = None
         self.get_logger().info(f"fleet of {len(names)} followers ({', '.join(names)})"
                                f"{' and the leader ' + s.leader.name if with_leader else ''}, "
                                f"LVTD {'on' if self.lvtd else 'off'}, {'lock-step' if self.lockstep else 'real time'}")
 
-    def reset(self) -> None:
-        for core in self.cores + ([self.leader] if self.leader else []):
-            core.controller.reset()
+    def _restarted(self, k: int, last_k: int) -> None:
+        self.get_logger().warning(f"step {k} after step {last_k}: the simulator restarted; resetting")
+        self.formation.reset()
 
     # --- inputs -------------------------------------------------------------------
     def _on_states(self, m: bytes) -> None:
@@ -110,16 +104,12 @@ class FleetNode(Node):
         except ValueError as exc:
             self.get_logger().error(f"ignoring malformed fleet states: {exc}", throttle_duration_sec=1.0)
             return
-        if not self.lockstep and self.leader is None:
+        if not self.lockstep and not self.with_leader:
             self._step_realtime(k, rows)
             return
-        if k == self.last_k:                  # the simulator's retry: the same answer again
-            self.cmd_pub.publish(self._cache)
+        if not self.answers.new_step(k):
             return
-        if k < self.last_k:
-            self.get_logger().warning(f"step {k} after step {self.last_k}: the simulator restarted; resetting")
-            self.reset()
-        if self.leader is not None:
+        if self.with_leader:
             self._step_with_leader(k, rows)
             return
         self.pairs.own[k] = rows
@@ -132,45 +122,38 @@ class FleetNode(Node):
             self._try_step(k)
 
     # --- stepping -----------------------------------------------------------------
-    def _compute(self, rows: np.ndarray, ls: LeaderState) -> tuple[np.ndarray, np.ndarray]:
-        """Every follower's (tau_u, tau_r) and desired point, as its follower node computes them."""
-        tau, desired = np.empty((len(self.cores), 2)), np.empty((len(self.cores), 2))
-        for j, (core, i) in enumerate(zip(self.cores, self.follower_indices)):
-            tau[j], ref = core.step(as_measured(rows[i]), ls)
-            desired[j] = ref.x, ref.y
-        return tau, desired
-
     def _try_step(self, k: int) -> None:
-        pair = None if k == self.last_k else self.pairs.pop(k)
+        pair = None if k == self.answers.last_k else self.pairs.pop(k)
         if pair is not None:
-            self._answer(k, *self._compute(*pair))
+            out = self.formation.step(k, *pair)
+            self._answer(k, out.tau, out.desired)
 
     def _answer(self, k: int, tau: np.ndarray, desired: np.ndarray) -> None:
         """Lock-step: publish step k's /fleet/cmd (rows in self.indices' order) and cache it for a retry."""
-        self._cache, self.last_k = msg.fleet_commands(k, self.indices, tau, desired), k
-        self.cmd_pub.publish(self._cache)
+        data = msg.fleet_commands(k, self.indices, tau, desired)
+        self.cmd_pub.publish(data)
+        self.answers.answered(k, data)
 
     def _step_with_leader(self, k: int, rows: np.ndarray) -> None:
-        """The leader (its path, eq. 45/46), then the followers on its state (eq. 6, in
-        FollowerControl): the headless runner's step."""
-        own = as_measured(rows[self.leader_index])
-        tau0, ref0, ls = self.leader.step(self.clock.time(k), own)
+        """Formation.step, the headless runner's step: the leader (its path, eq. 45/46),
+        then the followers on its state (eq. 6)."""
+        out = self.formation.step(k, rows)
         stamp = self.clock.ns(k)
         if self.state_pub.get_subscription_count():
-            self.state_pub.publish(msg.formation_state(stamp, self.scenario.leader.name, ls))
-        tau, desired = self._compute(rows, ls._replace(psi=heading_roundtrip(ls.psi)))
-        self._answer(k, np.vstack([tau0, tau]), np.vstack([(ref0.x, ref0.y), desired]))
+            self.state_pub.publish(msg.formation_state(stamp, self.scenario.leader.name, out.leader))
+        self._answer(k, out.tau, out.desired)
         if self.pose_pub.get_subscription_count():
+            own = as_measured(rows[0])
             self.pose_pub.publish(msg.pose(stamp, own[0], own[1], own[2]))
 
     def _step_realtime(self, k: int, rows: np.ndarray) -> None:
         if not self.watch.fresh():
-            self.reset()                    # re-initialise from the state when the leader is back
-            zeros, no_point = np.zeros((len(self.cores), 2)), np.full((len(self.cores), 2), np.nan)
-            self.cmd_pub.publish(msg.fleet_commands(k, self.indices, zeros, no_point))
+            self.formation.reset()          # re-initialise from the state when the leader is back
+            n = len(self.indices)
+            self.cmd_pub.publish(msg.fleet_commands(k, self.indices, np.zeros((n, 2)), np.full((n, 2), np.nan)))
             return
-        tau, desired = self._compute(rows, self.watch.latest)
-        self.cmd_pub.publish(msg.fleet_commands(k, self.indices, tau, desired))
+        out = self.formation.step(k, rows, self.watch.latest)
+        self.cmd_pub.publish(msg.fleet_commands(k, self.indices, out.tau, out.desired))
 
 
 def main(argv=None) -> int:
@@ -181,7 +164,7 @@ def main(argv=None) -> int:
     def make():
         return FleetNode(group_names(load_scenario(scenario_argument(argv, "fleet")), wanted, "fleet"),
                          with_leader=with_leader)
-    return run_node(make, argv)
+    return run_node(make, argv, (ScenarioError,))
 
 
 if __name__ == "__main__":

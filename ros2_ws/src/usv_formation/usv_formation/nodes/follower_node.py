@@ -17,9 +17,11 @@ import time
 
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from usv_sim.nodes import messages as msg
-from usv_sim.core.scenario import load_scenario
-from usv_sim.nodes.common import STEP_QOS, NodeSetupError, pop_option, run_node, subscribe_decoded
+from usv_transport import messages as msg
+from usv_transport.lockstep import StepPairs
+from usv_formation.scenario import ScenarioError, load_scenario
+from usv_transport.qos import STEP_QOS
+from usv_transport.node import NodeSetupError, pop_option, run_node, subscribe_decoded
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
@@ -36,24 +38,6 @@ def subscribe_leader_state(node, topic: str, clock: msg.StepClock, take) -> None
     """Call take(step, leader state) for every well-formed formation_state on `topic`."""
     subscribe_decoded(node, MultiDOFJointTrajectory, topic, leader_state_of,
                       lambda m: take(clock.step_of_ns(m[0]), m[1]), STEP_QOS)
-
-
-class StepPairs:
-    """Lock-step: a follower's own input and the leader's state of each step, waiting for each other."""
-
-    def __init__(self):
-        self.own: dict[int, object] = {}
-        self.leader: dict[int, LeaderState] = {}
-
-    def pop(self, k: int):
-        """(own input, leader state) of step k once both are in, forgetting older steps; else None."""
-        if k not in self.own or k not in self.leader:
-            return None
-        pair = self.own.pop(k), self.leader.pop(k)
-        for buf in (self.own, self.leader):
-            for old in [j for j in buf if j < k]:
-                del buf[old]
-        return pair
 
 
 class LeaderWatch:
@@ -119,13 +103,13 @@ class FollowerNode(ControllerNode):
         if not self.lockstep:
             self._step_realtime(k, state)
             return
-        if not self.new_step(k):
+        if not self.answers.new_step(k):
             return
         self.pairs.own[k] = state
         self._try_step(k)
 
     def _try_step(self, k: int) -> None:
-        pair = None if k == self.last_k else self.pairs.pop(k)
+        pair = None if k == self.answers.last_k else self.pairs.pop(k)
         if pair is not None:
             tau, ref = self.core.step(*pair)
             self.answer(k, tau, ref)
@@ -189,7 +173,7 @@ def scenario_argument(argv: list[str], who: str = "followers") -> str:
 
 
 def main(args=None) -> int:
-    return run_node(FollowerNode, args)
+    return run_node(FollowerNode, args, (ScenarioError,))
 
 
 def main_group(argv=None) -> int:
@@ -198,7 +182,7 @@ def main_group(argv=None) -> int:
 
     def make():
         return FollowerGroup(group_names(load_scenario(scenario_argument(argv)), wanted)).nodes
-    return run_node(make, argv)
+    return run_node(make, argv, (ScenarioError,))
 
 
 if __name__ == "__main__":

@@ -9,10 +9,12 @@ from __future__ import annotations
 from geometry_msgs.msg import PoseStamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from usv_sim.nodes import messages as msg
-from usv_sim.nodes.common import PUBLISH_QOS, run_node
+from usv_transport import messages as msg
+from usv_transport.qos import PUBLISH_QOS
+from usv_transport.node import run_node
 
 from ..core.formation import LeaderControl
+from ..scenario import ScenarioError
 from .controller_node import ControllerNode
 
 
@@ -35,7 +37,7 @@ class LeaderNode(ControllerNode):
     def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
         received, state = m
         k = self.clock.step_of_ns(received)
-        if not self.new_step(k):
+        if not self.answers.new_step(k):
             return
         tau, ref, ls = self.core.step(self.clock.time(k), state)
         stamp = self.clock.ns(k)
@@ -46,7 +48,7 @@ class LeaderNode(ControllerNode):
 
 
 def main(args=None) -> int:
-    return run_node(LeaderNode, args)
+    return run_node(LeaderNode, args, (ScenarioError,))
 
 
 if __name__ == "__main__":

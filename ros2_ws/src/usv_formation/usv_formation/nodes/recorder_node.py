@@ -58,20 +58,18 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import Bool, UInt64
 
-from usv_sim.core.scenario import ScenarioError, load_scenario
-from usv_sim.nodes.common import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
+from usv_formation.scenario import ScenarioError, load_scenario
+from usv_transport.node import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
                                   sched_policy, spin_until_done)
-from usv_sim.parent import exit_with_parent
+from usv_transport.parent import exit_with_parent
+from usv_transport.qos import LATCHED, PUBLISH_QOS
 
 from ..bag.definitions import msg_text, normalize
 from ..bag.topics import selected_topics, topic_filter
 from ..bag.writer import BagWriter
 
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 MATCH_SETTLE_S = 1.0
 POLL_AFTER_S = 0.25   # a per-step topic silent this long while behind is taken from its reader
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 def is_stamped(type_name: str) -> bool:
     """True if the type's first field is a Header or a builtin Time (stamp at CDR offset 4)."""
@@ -171,7 +169,7 @@ class RecorderNode(Node):
         self._stamped: dict[str, bool] = {}
         self.subs = {}
         for topic, type_name in self.topics.items():
-            self._subscribe(topic, type_name, RECORD_QOS)
+            self._subscribe(topic, type_name, PUBLISH_QOS)
         self.ready_pub = self.create_publisher(Bool, "/recorder/ready", LATCHED)
         self.progress_pub = self.create_publisher(UInt64, "/recorder/progress", 10)
         self.create_subscription(UInt64, "/simulator/done", self._on_done, LATCHED)

@@ -19,7 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from usv_sim.nodes.common import DeclaredParameters, NodeSetupError, run_node
+from usv_transport.node import DeclaredParameters, NodeSetupError, run_node
 
 from ..bag.reader import BagError, message_class, read_bag
 

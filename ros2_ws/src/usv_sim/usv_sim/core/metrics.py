@@ -81,21 +81,40 @@ class MetricsAccumulator:
                 "max_abs_tau_r": float(self.max_tau[i, 1]),
                 "tau_r_total_variation": float(self.tv_r[i]),
             }
-        out = {
-            "scenario": scenario_name, "lvtd": bool(lvtd), "duration_s": float(self.count * self.dt),
-            "control_period_s": self.dt, "band_m": self.band_m,
-            "vessels": vessels,
-            "formation": {
-                "settling_time_s": max(v["settling_time_s"] for v in vessels.values()),
-                "steady_rms_error_m": max((v["steady_rms_error_m"] for v in vessels.values()
-                                           if v["steady_rms_error_m"] is not None), default=None),
-            },
-            "missed_steps": {name: int(m) for name, m in zip(self.names, self.missed)},
-            "degraded": [name for name, m in zip(self.names, self.missed) if m > 0],
-        }
+        out = _run_metrics(scenario_name, lvtd, self.count * self.dt, self.dt, self.band_m, vessels,
+                           {name: int(m) for name, m in zip(self.names, self.missed)})
         if extra:
             out.update(extra)
         return out
+
+    def result_per_run(self, scenario_name: str, lvtd: bool, runs: int) -> list[dict]:
+        """A batch of `runs` runs of V vessels each (rows r V .. r V + V - 1, named
+        "<r>:<vessel>"): one metrics dict per run, each the schema of `result`."""
+        m = self.result(scenario_name, lvtd)
+        V = len(self.names) // runs
+        out = []
+        for r in range(runs):
+            names = self.names[r * V:(r + 1) * V]
+            out.append(_run_metrics(scenario_name, lvtd, m["duration_s"], self.dt, self.band_m,
+                                    {nm.split(":", 1)[1]: m["vessels"][nm] for nm in names},
+                                    {nm.split(":", 1)[1]: m["missed_steps"][nm] for nm in names}))
+        return out
+
+
+def _run_metrics(scenario_name, lvtd, duration_s, dt, band_m, vessels: dict, missed: dict) -> dict:
+    """One run's metrics.json from its vessels' metrics and missed steps."""
+    return {
+        "scenario": scenario_name, "lvtd": bool(lvtd), "duration_s": float(duration_s),
+        "control_period_s": dt, "band_m": band_m,
+        "vessels": vessels,
+        "formation": {
+            "settling_time_s": max(v["settling_time_s"] for v in vessels.values()),
+            "steady_rms_error_m": max((v["steady_rms_error_m"] for v in vessels.values()
+                                       if v["steady_rms_error_m"] is not None), default=None),
+        },
+        "missed_steps": missed,
+        "degraded": [name for name, m in missed.items() if m > 0],
+    }
 
 
 def write_metrics(metrics: dict, path: str | Path) -> None:

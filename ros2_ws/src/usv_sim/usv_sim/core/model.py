@@ -1,6 +1,6 @@
 """3-DOF surge/sway/yaw model of an underactuated USV, and a fixed-step RK4 integrator.
 
-References (numbers are the paper's, shared/seed/dssmc-usv-formation-paper.txt):
+References (numbers are the paper's: Dong et al., Polish Maritime Research; docs/method.md):
   eq. (1)  eta' = R(psi) v                                  kinematics
   eq. (2)  M v' + C(v) v + D(v) v = tau + d                 dynamics
   eq. (3)  the two combined, unfolded per axis (implemented below)

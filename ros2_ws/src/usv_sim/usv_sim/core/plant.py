@@ -34,6 +34,8 @@ class DivergenceError(RuntimeError):
                          f"(bound |{quantity}| <= {bound:g}, or non-finite)")
 
 
+NOISE_BLOCK = 500              # steps of measurement noise drawn at a time
+
 # Divergence bounds on |state|: far outside anything a converging run visits.
 STATE_BOUNDS = np.array([1e6, 1e6, 1e6, 50.0, 50.0, 50.0])
 
@@ -94,7 +96,10 @@ class FleetPlant:
     def __init__(self, names: list[str], x0: np.ndarray, params: list[VesselParams],
                  limits: list[ActuatorLimits], disturbance: FleetDisturbance,
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
-                 noise_seed: int = 0, use_native: bool | None = None):
+                 noise_seed: int | list[int] = 0, use_native: bool | None = None):
+        """`noise_seed`: one seed, or one per group of vessels (a batch of runs: the vessels
+        of run r are rows r V .. r V + V - 1, and their noise comes from seed r, exactly as
+        a run of their own draws it)."""
         self._lib = None                     # the C kernel, once the inputs are in
         self.names = list(names)
         self.n = len(self.names)
@@ -110,7 +115,11 @@ class FleetPlant:
         self.noise = noise or MeasurementNoise()
         self._noise_std = self.noise.std()
         self._noisy = self.noise.any()
-        self._rng = np.random.default_rng(noise_seed)
+        seeds = [noise_seed] if np.isscalar(noise_seed) else list(noise_seed)
+        if self.n % len(seeds):
+            raise ValueError(f"FleetPlant: {self.n} vessels do not split into {len(seeds)} noise groups")
+        self._noise_rngs = [np.random.default_rng(s) for s in seeds]
+        self._noise_block, self._noise_k = None, NOISE_BLOCK
         lib = _native_lib() if use_native is not False else None
         if use_native and lib is None:
             raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
@@ -156,10 +165,20 @@ class FleetPlant:
         return self._c["d"].copy()
 
     def measure(self) -> np.ndarray:
-        """The state the controllers see at t_k: true state plus seeded noise, shape (n, 6)."""
+        """The state the controllers see at t_k: true state plus seeded noise, shape (n, 6).
+
+        Each call draws the next step's noise: call it once per step."""
         if not self._noisy:
             return self.x.copy()
-        return self.x + self._rng.standard_normal(self.x.shape) * self._noise_std
+        if self._noise_k == NOISE_BLOCK:
+            # NOISE_BLOCK steps at a time: the same numbers as one draw per step, fewer calls
+            g = self.n // len(self._noise_rngs)
+            self._noise_block = np.concatenate([r.standard_normal((NOISE_BLOCK, g, 6)) for r in self._noise_rngs],
+                                               axis=1)
+            self._noise_k = 0
+        z = self._noise_block[self._noise_k]
+        self._noise_k += 1
+        return self.x + z * self._noise_std
 
     def apply_limits(self, tau_cmd: np.ndarray) -> np.ndarray:
         """What the actuators deliver for a command (n, 2): rate limit, then saturation.

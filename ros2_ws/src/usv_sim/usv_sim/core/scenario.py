@@ -1,15 +1,15 @@
 """Scenario files: one YAML file describes one formation experiment.
 
-The file format lives here, in the lowest package, because the simulator, the
-leader and every follower read the same file.  `load_scenario` validates the
-whole file before anything runs: an unknown key, a wrong type, NaN/inf, a value
-out of bounds, a missing or duplicate vessel each raise one ScenarioError that
-names the file, the field and the bound.  YAML is read with a safe loader that
-constructs no objects from tags and refuses duplicate keys.
+The simulator, the leader and every follower read the same file.  This module owns
+its frame (name, timing, seed, the reference path, the vessels and their slots) and
+the plant's sections (model, plant error, initial spread, disturbance, noise, actuator
+limits); the controller's sections (`controller`, `default_gains`, each vessel's
+`gains`) are validated by the controller package (usv_formation.scenario), given here
+as `controller_sections`.  Without it, as in the simulator node, they are kept as
+read and not checked: the simulator does not use them.
 
-Numbers may be written as YAML numbers or as the strings "pi", "pi/2",
-"-5*pi/12", "0.5*pi" (angles as the paper prints them).  See docs/scenarios.md
-for every field, its unit and its bounds.
+Every problem raises one ScenarioError that names the file, the field and the bound
+(strict_yaml.py).  See docs/scenarios.md for every field, its unit and its bounds.
 """
 from __future__ import annotations
 
@@ -19,26 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from typing import Protocol
 
 from .actuator import ActuatorLimits
 from .disturbance import AxisDisturbance, DisturbanceSpec, Sinusoid
 from .model import PARAM_NAMES, VesselParams
 from .plant import MeasurementNoise
+from .strict_yaml import Reader, ScenarioError, check_number, read_yaml  # noqa: F401 (ScenarioError: re-exported)
 
 
-class ScenarioError(ValueError):
-    """A scenario file is unreadable or invalid; the message names file, field and bound."""
-
-
-# Controller gains (Tables 2 and 4) and their lower bounds: (name, strict, unit).
-# usv_formation.core.dssmc.Gains has the same fields (a test checks it).
-GAIN_BOUNDS = {
-    "k1": (True, "m/s"), "k2": (True, "m/s"), "C": (True, "m^2"),
-    "T1": (True, "s"), "T2": (True, "s"),
-    "lambda1": (False, "1/s"), "lambda2": (True, "1/s"), "lambda3": (False, "1/s^2"),
-    "eta1": (True, "1/s"), "eta2": (True, "1/s"), "eps1": (False, "m/s^2"), "eps2": (False, "m/s^3"),
-}
 LIMIT_NAMES = ("tau_u_max", "tau_r_max", "dtau_u_max", "dtau_r_max")
 STATE_KEYS = ("x", "y", "psi", "u", "v", "r")
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]{0,62}$")
@@ -98,154 +87,9 @@ class Scenario:
                             f"{', '.join(v.name for v in self.vessels)})")
 
 
-# --- YAML reading -------------------------------------------------------------
-
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate mapping keys."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    keys = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in keys:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key '{key}'", key_node.start_mark)
-        keys.add(key)
-    return yaml.SafeLoader.construct_mapping(loader, node, deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file safely; any problem becomes a ScenarioError naming the file."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
-    try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = str(exc.problem or exc.context)
-        if "constructor for the tag" in problem:
-            problem += " (YAML tags that construct objects are never loaded)"
-        raise ScenarioError(f"{path}: {where}YAML error: {problem}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: YAML error: {exc}") from None
-    if data is None:
-        raise ScenarioError(f"{path}: the file is empty")
-    return data
-
-
-# --- field checks ---------------------------------------------------------------
-
-_PI_RE = re.compile(r"^\s*([-+]?\s*(?:\d+(?:\.\d*)?|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$")
-
-
-class _Reader:
-    """Typed access to one mapping of the file, with its dotted path for messages."""
-
-    def __init__(self, source: str, data: Any, path: str):
-        self.source, self.path = source, path
-        if not isinstance(data, dict):
-            self.fail(path, f"must be a mapping, got {type(data).__name__}")
-        self.data = data
-        self.used: set[str] = set()
-
-    def fail(self, field_path: str, msg: str):
-        raise ScenarioError(f"{self.source}: {field_path or '(top level)'}: {msg}")
-
-    def here(self, key) -> str:
-        return f"{self.path}.{key}" if self.path else str(key)
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default=...):
-        self.used.add(key)
-        if key not in self.data:
-            if default is ...:
-                self.fail(self.here(key), "missing (required)")
-            return default
-        return self.data[key]
-
-    def child(self, key: str, default=...) -> "_Reader":
-        value = self.raw(key, {} if default is ... else default)
-        if value is None:
-            value = {}
-        return _Reader(self.source, value, self.here(key))
-
-    def number(self, key: str, default=..., lo=None, hi=None, lo_strict=False) -> float:
-        return check_number(self.source, self.here(key), self.raw(key, default), lo, hi, lo_strict)
-
-    def integer(self, key: str, default=..., lo=None, hi=None) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(self.here(key), f"must be an integer, got {value!r}")
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            self.fail(self.here(key), f"must be in [{lo}, {hi}], got {value}")
-        return value
-
-    def boolean(self, key: str, default=...) -> bool:
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            self.fail(self.here(key), f"must be true or false, got {value!r}")
-        return value
-
-    def string(self, key: str, default=..., choices=None, pattern=None) -> str:
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            self.fail(self.here(key), f"must be a string, got {value!r}")
-        if choices is not None and value not in choices:
-            self.fail(self.here(key), f"must be one of {', '.join(choices)}; got '{value}'")
-        if pattern is not None and not pattern.match(value):
-            self.fail(self.here(key), f"must match {pattern.pattern}; got '{value}'")
-        return value
-
-    def vector(self, key: str, n: int, default=..., lo=None, hi=None, lo_strict=False) -> tuple[float, ...]:
-        value = self.raw(key, default)
-        where = self.here(key)
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            self.fail(where, f"must be a list of {n} numbers, got {value!r}")
-        return tuple(check_number(self.source, f"{where}[{i}]", x, lo, hi, lo_strict) for i, x in enumerate(value))
-
-    def done(self) -> None:
-        unknown = [k for k in self.data if k not in self.used]
-        if unknown:
-            known = ", ".join(sorted(self.used)) or "(none)"
-            self.fail(self.here(unknown[0]), f"unknown key (known here: {known})")
-
-
-def check_number(source: str, where: str, value: Any, lo=None, hi=None, lo_strict=False) -> float:
-    """A finite float within bounds, from a YAML number or a 'k*pi/m' string."""
-    if isinstance(value, str):
-        m = _PI_RE.match(value)
-        if not m:
-            raise ScenarioError(f"{source}: {where}: must be a number (or like 'pi/2', '-5*pi/12'), got '{value}'")
-        coeff = m.group(1).replace(" ", "")
-        num = float(coeff) if coeff not in ("", "+", "-") else (-1.0 if coeff == "-" else 1.0)
-        value = num * math.pi / (float(m.group(2)) if m.group(2) else 1.0)
-    elif isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{source}: {where}: must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{source}: {where}: must be finite, got {value}")
-    if lo is not None and (value <= lo if lo_strict else value < lo):
-        raise ScenarioError(f"{source}: {where}: must be {'>' if lo_strict else '>='} {lo:g}, got {value:g}")
-    if hi is not None and value > hi:
-        raise ScenarioError(f"{source}: {where}: must be <= {hi:g}, got {value:g}")
-    return value
-
-
 # --- sections ---------------------------------------------------------------------
 
-def _disturbance(rd: _Reader) -> DisturbanceSpec:
+def _disturbance(rd: Reader) -> DisturbanceSpec:
     axes = {}
     for axis in ("surge", "sway", "yaw"):
         if not rd.has(axis):
@@ -259,7 +103,7 @@ def _disturbance(rd: _Reader) -> DisturbanceSpec:
             ra.fail(ra.here("terms"), f"must be a list of {{amplitude, omega, phase}}, got {terms_raw!r}")
         terms = []
         for i, t in enumerate(terms_raw):
-            rt = _Reader(rd.source, t, ra.here(f"terms[{i}]"))
+            rt = Reader(rd.source, t, ra.here(f"terms[{i}]"))
             terms.append(Sinusoid(rt.number("amplitude", lo=-1e4, hi=1e4),
                                   rt.number("omega", lo=0.0, hi=1e3),
                                   rt.number("phase", 0.0, lo=-1e3, hi=1e3)))
@@ -270,7 +114,7 @@ def _disturbance(rd: _Reader) -> DisturbanceSpec:
     return DisturbanceSpec(**axes)
 
 
-def _model(rm: _Reader) -> VesselParams:
+def _model(rm: Reader) -> VesselParams:
     default = VesselParams()
     values = {}
     for name in PARAM_NAMES:
@@ -280,7 +124,7 @@ def _model(rm: _Reader) -> VesselParams:
     return VesselParams(**values)
 
 
-def _reference(rr: _Reader) -> dict[str, Any]:
+def _reference(rr: Reader) -> dict[str, Any]:
     kind = rr.string("type", choices=("circle", "line", "lemniscate", "waypoints"))
     ref: dict[str, Any] = {"type": kind}
     if kind == "circle":
@@ -313,16 +157,33 @@ def _reference(rr: _Reader) -> dict[str, Any]:
     return ref
 
 
-def _gains(rg: _Reader, defaults: dict[str, float]) -> dict[str, float]:
-    gains = {}
-    for name, (strict, unit) in GAIN_BOUNDS.items():
-        default = defaults.get(name, ...)
-        gains[name] = rg.number(name, default, lo=0.0, lo_strict=strict, hi=1e6)
-    rg.done()
-    return gains
+class ControllerSections(Protocol):
+    """The controller package's checks of its sections (usv_formation.core.config)."""
+
+    def gains(self, rg: Reader, defaults: dict) -> dict[str, float]:
+        """A vessel's `gains` mapping (missing keys from `defaults`), checked."""
+
+    def default_gains(self, rg: Reader) -> None:
+        """The file's `default_gains` mapping, checked (every key optional)."""
+
+    def controller(self, rc: Reader, control_period: float) -> dict[str, Any]:
+        """The `controller` mapping, checked, with its defaults filled in."""
 
 
-def _limits(rl: _Reader, defaults: dict[str, float]) -> ActuatorLimits:
+class _Unchecked:
+    """Without the controller package: its sections as read, not checked."""
+
+    def gains(self, rg: Reader, defaults: dict) -> dict:
+        return {**defaults, **rg.data}
+
+    def default_gains(self, rg: Reader) -> None:
+        pass
+
+    def controller(self, rc: Reader, control_period: float) -> dict:
+        return dict(rc.data)
+
+
+def _limits(rl: Reader, defaults: dict[str, float]) -> ActuatorLimits:
     values = [rl.number(n, defaults.get(n, ...), lo=0.0, lo_strict=True, hi=1e7) for n in LIMIT_NAMES]
     rl.done()
     return ActuatorLimits(*values)
@@ -336,7 +197,7 @@ def offset_from_polar(L: float, theta: float) -> tuple[float, float]:
     return -L * math.cos(theta), L * math.sin(theta)
 
 
-def _offset(ro: _Reader) -> tuple[float, float]:
+def _offset(ro: Reader) -> tuple[float, float]:
     polar, cart = ro.has("L") or ro.has("theta"), ro.has("L_x") or ro.has("L_y")
     if polar == cart:
         ro.fail(ro.path, "give either {L, theta} or {L_x, L_y}")
@@ -350,7 +211,7 @@ def _offset(ro: _Reader) -> tuple[float, float]:
     return off
 
 
-def _raw_mapping(top: _Reader, key: str) -> dict:
+def _raw_mapping(top: Reader, key: str) -> dict:
     value = top.raw(key, {})
     if value is None:
         return {}
@@ -359,9 +220,10 @@ def _raw_mapping(top: _Reader, key: str) -> dict:
     return value
 
 
-def parse_scenario(data: Any, source: str) -> Scenario:
+def parse_scenario(data: Any, source: str, controller_sections: ControllerSections | None = None) -> Scenario:
     """Validate already-parsed YAML data; `source` names the file in messages."""
-    top = _Reader(source, data, "")
+    sections = controller_sections or _Unchecked()
+    top = Reader(source, data, "")
     name = top.string("name", pattern=re.compile(r"^[A-Za-z0-9_.-]{1,64}$"))
     duration = top.number("duration", lo=0.0, lo_strict=True, hi=1e7)
     dt = top.number("control_period", lo=0.0, lo_strict=True, hi=1.0)
@@ -391,43 +253,30 @@ def parse_scenario(data: Any, source: str) -> Scenario:
                                 for k in ("position", "heading", "surge", "sway", "yaw_rate")})
     rn.done()
 
-    rc = top.child("controller", {})
-    controller = {
-        "observer_bandwidth": rc.vector("observer_bandwidth", 3, [10.0, 10.0, 10.0], lo=0.0, lo_strict=True, hi=1e4),
-        "lvtd_rr": rc.number("lvtd_rr", 30.0, lo=0.0, lo_strict=True, hi=1e4),
-        "alpha_u_min": rc.number("alpha_u_min", 0.1, lo=0.0, lo_strict=True, hi=10.0),
-        "anti_windup": rc.boolean("anti_windup", False),
-        "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", False),
-        "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
-    }
-    rc.done()
-    if controller["lvtd_rr"] * dt >= 1.0:
-        top.fail("controller.lvtd_rr", f"lvtd_rr * control_period must be < 1 (LVTD stability), "
-                                       f"got {controller['lvtd_rr']:g} * {dt:g}")
+    controller = sections.controller(top.child("controller", {}), dt)
 
     rdist = top.child("disturbance", {})
     random_phases = rdist.boolean("random_phases", False)
     if rdist.data:
         # the disturbance section holds the axes plus random_phases
         axes = {k: v for k, v in rdist.data.items() if k != "random_phases"}
-        disturbance = _disturbance(_Reader(source, axes, "disturbance"))
+        disturbance = _disturbance(Reader(source, axes, "disturbance"))
     else:
         disturbance = DisturbanceSpec()
 
     default_gains = _raw_mapping(top, "default_gains")
     default_limits = _raw_mapping(top, "default_limits")
     if default_gains:
-        _gains(_Reader(source, {k: v for k, v in default_gains.items()}, "default_gains"),
-               {k: 1.0 for k in GAIN_BOUNDS})  # checks types and bounds of the defaults
+        sections.default_gains(Reader(source, default_gains, "default_gains"))
     if default_limits:
-        _limits(_Reader(source, default_limits, "default_limits"), {k: 1.0 for k in LIMIT_NAMES})
+        _limits(Reader(source, default_limits, "default_limits"), {k: 1.0 for k in LIMIT_NAMES})
 
     raw_vessels = top.raw("vessels")
     if not isinstance(raw_vessels, list) or len(raw_vessels) < 1:
         top.fail("vessels", f"must be a non-empty list of vessels, got {raw_vessels!r}")
     vessels, names = [], set()
     for i, raw in enumerate(raw_vessels):
-        rv = _Reader(source, raw, f"vessels[{i}]")
+        rv = Reader(source, raw, f"vessels[{i}]")
         vname = rv.string("name", pattern=NAME_RE)
         if vname in names:
             rv.fail(rv.here("name"), f"duplicate vessel name '{vname}'")
@@ -438,7 +287,7 @@ def parse_scenario(data: Any, source: str) -> Scenario:
         ri = rv.child("initial")
         initial = tuple(ri.number(k, 0.0, lo=-1e6, hi=1e6) for k in STATE_KEYS)
         ri.done()
-        gains = _gains(rv.child("gains", {}), default_gains)
+        gains = sections.gains(rv.child("gains", {}), default_gains)
         limits = _limits(rv.child("limits", {}), default_limits)
         vdist = _disturbance(rv.child("disturbance")) if rv.has("disturbance") else disturbance
         offset = None

@@ -7,12 +7,10 @@ streams, so a scenario and its seed fix every number of a run:
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .disturbance import FleetDisturbance
-from .model import PSI, VesselParams
+from .model import VesselParams
 from .plant import FleetPlant
 from .scenario import Scenario
 
@@ -61,29 +59,3 @@ def build_plant(scenario: Scenario) -> FleetPlant:
         disturbance=FleetDisturbance(specs),
         dt=scenario.control_period, substeps=scenario.plant_substeps,
         noise=scenario.noise, noise_seed=noise_seed)
-
-
-def yaw_to_quaternion(psi: float) -> tuple[float, float]:
-    """Heading [rad] -> (q_z, q_w) of the rotation about z (REP-103, ENU world frame)."""
-    return math.sin(0.5 * psi), math.cos(0.5 * psi)
-
-
-def quaternion_to_yaw(q_z: float, q_w: float) -> float:
-    """(q_z, q_w) -> heading in (-pi, pi]."""
-    return 2.0 * math.atan2(q_z, q_w)
-
-
-def heading_roundtrip(psi: float) -> float:
-    """A heading as it arrives after a trip through a quaternion message."""
-    return quaternion_to_yaw(*yaw_to_quaternion(psi))
-
-
-def as_measured(state_row) -> tuple[float, ...]:
-    """A vessel's state as a controller receives it over odometry: heading via a quaternion.
-
-    The ROS simulator publishes the quaternion and controllers decode it; the
-    headless runner passes states through here so both see bit-identical numbers.
-    """
-    s = state_row.tolist() if isinstance(state_row, np.ndarray) else [float(v) for v in state_row]
-    s[PSI] = heading_roundtrip(s[PSI])
-    return tuple(s)

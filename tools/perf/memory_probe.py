@@ -1,4 +1,4 @@
-"""`python -m usv_formation.bag.memory_probe`: RSS growth of BagWriter alone, per chunk size.
+"""`python -m tools.perf.memory_probe`: RSS growth of BagWriter alone, per chunk size.
 
 Writes 120 000 steps x 26 topics of 100-byte messages (like a recorded 3-USV run) and
 prints the resident-memory growth between step 10 000 and the end, for each chunk size.
@@ -9,7 +9,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .writer import BagWriter
+from usv_formation.bag.writer import BagWriter
 
 
 def _rss_kb() -> int:

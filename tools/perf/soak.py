@@ -24,8 +24,8 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from .bag.reader import bag_pieces
-from .cli import out_folder
+from usv_formation.bag.reader import bag_pieces
+from usv_formation.cli import out_folder
 
 
 def rss_kb(pid: int) -> int | None:

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from usv_sim.core.world import quaternion_to_yaw, yaw_to_quaternion
+from .frames import quaternion_to_yaw, yaw_to_quaternion
 
 from . import cdr
 
@@ -153,7 +153,7 @@ def _untable(data: bytes, columns: tuple[str, ...], what: str) -> tuple[int, np.
 
 def fleet_states(k: int, states: np.ndarray) -> bytes:
     """Step k's measured states (n, 6) of every vessel, in the scenario's order (heading raw:
-    the receiver decodes it as odometry would, world.as_measured)."""
+    the receiver decodes it as odometry would, usv_transport.frames.as_measured)."""
     return _table(k, np.asarray(states, float), STATE_COLUMNS)
 
 

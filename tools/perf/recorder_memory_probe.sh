@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # The recorder's memory under load, without the rest of the graph:
-#   scripts/recorder_memory_probe.sh BAG.mcap DOMAIN_ID [SECONDS [RATE]]
+#   tools/perf/recorder_memory_probe.sh BAG.mcap DOMAIN_ID [SECONDS [RATE]]
 # Replays the messages of a recorded bag (serialized, in order, looping) on their topics at
 # RATE messages per wall second (default 5000) for SECONDS (default 600) to a recorder that
 # records the bag's scenario, and prints the recorder's RSS every 5 s. A 3-USV lock-step run
 # at 2x makes about 5000 messages per second, so 600 s here is about 20 minutes of sim time.
 set -euo pipefail
 [ $# -ge 2 ] || { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-source "$(dirname "$0")/env.sh"
+source "$(dirname "$0")/../../scripts/env.sh"
 bag="$(realpath "$1")" secs="${3:-600}" rate="${4:-5000}"
 export ROS_DOMAIN_ID=$2 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
@@ -27,7 +27,7 @@ python - "$bag" "$secs" "$rate" <<'PY' &
 import importlib, sys, time
 import rclpy
 from mcap.reader import make_reader
-from usv_sim.nodes.common import STEP_QOS
+from usv_transport.node import STEP_QOS
 bag, seconds, rate = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 rclpy.init()
 node = rclpy.create_node("bag_feeder")

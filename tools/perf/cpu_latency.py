@@ -1,4 +1,4 @@
-"""Keep idle CPUs awake while a run lasts: `python -m usv_sim.cpu_latency`.
+"""Keep idle CPUs awake while a run lasts: `python -m tools.perf.cpu_latency`.
 
 A lock-step step hops from process to process, and each hop wakes a process that was
 waiting.  When that process's CPU was idle and halted, the hop waits for the CPU to wake
@@ -24,7 +24,7 @@ import signal
 import struct
 import sys
 
-from usv_sim.parent import exit_with_parent
+from usv_transport.parent import exit_with_parent
 
 DEVICE = "/dev/cpu_dma_latency"
 

@@ -30,10 +30,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .bag.topics import DIAGNOSTICS, selected_topics
-from .bench import Attempts, short_scenario, median, multiprocess_rtf
-from .cli import caller_path, writable_file
-from usv_sim.core.scenario import load_scenario
+from usv_formation.bag.topics import DIAGNOSTICS, selected_topics
+from tools.perf.bench import Attempts, short_scenario, median, multiprocess_rtf
+from usv_formation.cli import caller_path, writable_file
+from usv_formation.scenario import load_scenario
 
 # way -> --record-topics (None: not recorded, "": every topic)
 SETS = {"none": None, "all": "", "lockstep": f"(?!(?:{DIAGNOSTICS})$).*", "diagnostics": DIAGNOSTICS}

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run one or more tests N times in a row and count how often they fail:
-#   scripts/repeat_test.sh [-n N] TEST [TEST ...]
+#   tools/perf/repeat_test.sh [-n N] TEST [TEST ...]
 # TEST is a pytest node id, e.g. tests/test_faults.py::test_stopped_recorder_holds_the_simulator.
 # For the counts in docs/reliability.md ("k of N runs"): each run is a fresh pytest process
 # (scripts/test.sh), its output kept in runs/repeat/<stamp>/run_<i>.log; prints one line per
@@ -20,12 +20,12 @@ while [ $# -gt 0 ]; do
 done
 [[ "$n" =~ ^[0-9]+$ ]] && [ "$n" -ge 1 ] || { echo "error: -n must be a whole number >= 1, got '$n'" >&2; exit 2; }
 [ ${#tests[@]} -gt 0 ] || { echo "error: no test given" >&2; usage; }
-ROOT="$(cd "$HERE/.." && pwd)"
+ROOT="$(cd "$HERE/../.." && pwd)"
 logs="$ROOT/runs/repeat/$(date -u +%Y%m%dT%H%M%SZ)"
 mkdir -p "$logs"
 failed=0
 for i in $(seq 1 "$n"); do
-  if "$HERE/test.sh" "${tests[@]}" > "$logs/run_$i.log" 2>&1; then
+  if "$ROOT/scripts/test.sh" "${tests[@]}" > "$logs/run_$i.log" 2>&1; then
     echo "run $i of $n: passed"
   else
     failed=$((failed + 1))

@@ -65,23 +65,23 @@ import tempfile
 import time
 from pathlib import Path
 
-from usv_sim import cpu_latency
+from tools.perf import cpu_latency
 from usv_sim.core import native
 from usv_sim.core.metrics import most_missed
-from usv_sim.core.scenario import load_scenario
+from usv_formation.scenario import load_scenario
 
-from . import chain_probe
-from .cli import writable_file
-from .core.runner import run_headless
-from .inprocess import run_graph
+from tools.perf import chain_probe
+from usv_formation.cli import writable_file
+from usv_formation.core.runner import run_headless
+from usv_formation.inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
 PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
 RT_PRIORITY = 10     # SCHED_FIFO priority of the *_rt_rtf runs
 # settings that need root, measured where they can be had: key infix -> (multiprocess_rtf
 # keywords, the run_scenario.sh flags, what they do)
-TIERS = {"lowlat": (dict(low_latency=True), "--low-latency", "idle CPUs polling"),
-         "rt": (dict(low_latency=True, rt_priority=RT_PRIORITY), f"--low-latency --rt-priority {RT_PRIORITY}",
+TIERS = {"lowlat": (dict(low_latency=True), "cpu_dma_latency 0", "idle CPUs polling"),
+         "rt": (dict(low_latency=True, rt_priority=RT_PRIORITY), f"cpu_dma_latency 0, USV_RT_PRIORITY={RT_PRIORITY}",
                 "idle CPUs polling and the nodes under SCHED_FIFO")}
 # the runs of each tier, both cases (not recorded unless said); {} is the tier's infix
 TIER_VARIANTS = {"lockstep_multiprocess_{}_rtf": dict(record=True), "lockstep_multiprocess_unrecorded_{}_rtf": {},
@@ -181,24 +181,30 @@ def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="event
                      cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
                      timeout_s: float | None = None, record_topics: str = "", transport: str = "") -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader;
-    record_topics: --record-topics; transport: --transport);
+    record_topics: --record-topics; executor, cpus, rt_priority, transport: the launcher's
+    USV_* knobs; low_latency: idle CPUs kept polling while the run lasts, cpu_latency.held());
     with `rss`, fills it with the peak RSS [MB] of each
     node process (sampled every 0.5 s from the simulator's start, the last process started)."""
-    from .soak import node_pids, rss_kb
+    with cpu_latency.held() if low_latency else contextlib.nullcontext():
+        return _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, group, fleet, cpus,
+                                 rt_priority, timeout_s, record_topics, transport)
+
+
+def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, group, fleet, cpus, rt_priority,
+                      timeout_s, record_topics, transport) -> float:
+    from tools.perf.soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
-    cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--executor", executor,
-           "--startup-timeout", "300"]
+    cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--startup-timeout", "300"]
     cmd += [] if record else ["--no-record"]
     cmd += ["--group-followers"] if group else []
     cmd += {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet]
-    cmd += ["--cpus", cpus] if cpus else []
-    cmd += ["--low-latency"] if low_latency else []
-    cmd += ["--rt-priority", str(rt_priority)] if rt_priority else []
     cmd += ["--record-topics", record_topics] if record_topics else []
-    cmd += ["--transport", transport] if transport else []
+    env = dict(os.environ, USV_EXECUTOR=executor)
+    env.update({k: str(v) for k, v in (("USV_CPUS", cpus), ("USV_RT_PRIORITY", rt_priority),
+                                       ("USV_TRANSPORT", transport)) if v})
     out.mkdir(parents=True, exist_ok=True)
     log = open(out / "run.log", "w")          # a file, not a pipe: nobody reads while it runs
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, preexec_fn=sigint_default)
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, preexec_fn=sigint_default, env=env)
     samples: dict[str, list[int]] = {}
     limit_s = RUN_TIMEOUT_S if timeout_s is None else timeout_s
     deadline = time.monotonic() + limit_s
@@ -252,6 +258,12 @@ def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Pat
             "overhead_pct": None if rec is None or norec is None else 100.0 * (norec - rec) / norec}
 
 
+def host_facts() -> dict:
+    """What the host was while the bench ran: CPUs, the idle-latency bound in force, scheduling."""
+    return {"cpus": os.cpu_count(), "cpu_affinity": sorted(os.sched_getaffinity(0)),
+            "cpu_dma_latency_us": cpu_latency.current_us(), "sched_policy": os.sched_getscheduler(0)}
+
+
 def fifo_unavailable(priority: int) -> str:
     """"" if this process may start children under SCHED_FIFO at `priority`, else why not."""
     try:
@@ -263,7 +275,7 @@ def fifo_unavailable(priority: int) -> str:
 
 def followers_scenario(repo: Path, n: int, duration: float, tmp: Path) -> Path:
     import yaml
-    from .generate import generate
+    from usv_formation.generate import generate
     data = generate(repo / "scenarios" / "straight_triangle.yaml", n, "line", 3.0)
     data["duration"] = duration
     p = tmp / f"followers_{n}.yaml"
@@ -373,7 +385,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             else:
                 variants.update(these)
         for case in CASES:
-            flags = ["--fleet-leader", "--cpus 0"] + [f for t, (_, f, _) in TIERS.items() if not why_not[t]]
+            flags = ["--fleet-leader", "USV_CPUS=0"] + [f for t, (_, f, _) in TIERS.items() if not why_not[t]]
             print(f"  {case}: " + ", ".join(flags) + " ...", file=sys.stderr, flush=True)
             short = short_scenario(repo, case, duration, tmp)
             for key, how in variants.items():
@@ -458,7 +470,7 @@ def report(res: dict, duration: float) -> str:
     per_case = lambda key: ", ".join(f"{c} {num(res[f'{key}_{c}'])}" for c in CASES)  # noqa: E731
     lines.append("two processes, the leader in the fleet node (--fleet-leader, not recorded): "
                  + per_case("lockstep_fleet_leader_rtf"))
-    lines.append("every node on CPU 0 (--cpus 0), not recorded: one process per node "
+    lines.append("every node on CPU 0 (USV_CPUS=0), not recorded: one process per node "
                  + per_case("lockstep_multiprocess_unrecorded_pinned_rtf") + "; two processes (--fleet-leader) "
                  + per_case("lockstep_fleet_leader_pinned_rtf"))
     for tier, (_, flags, what) in TIERS.items():
@@ -521,6 +533,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     res = measure(repo, duration, args.quick, domain, Attempts())
     res["bench_wall_s"] = time.monotonic() - t0
+    res["host"] = host_facts()
     print("\n" + report(res, duration))
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")

@@ -1,6 +1,6 @@
 """The lock-step graph's messages with no work in them: how fast can rclpy go here?
 
-    python -m usv_formation.chain_probe [--followers N] [--steps K] [--executor events|single] [--typed]
+    python -m tools.perf.chain_probe [--followers N] [--steps K] [--executor events|single] [--typed]
                                         [--rt-priority N]
 
 starts N + 2 processes (a simulator, a leader, N followers), as run_scenario.sh
@@ -16,7 +16,7 @@ message types and QoS, with the same number of messages per step:
 
 The callbacks only stamp and publish prebuilt messages: no controller, no plant, no
 recorder.  As the nodes do, it publishes serialized messages and subscribes raw
-(usv_sim.nodes.cdr); `--typed` publishes and takes message objects instead, as
+(usv_transport.cdr); `--typed` publishes and takes message objects instead, as
 rclpy does by default, to measure what that conversion costs.  The real-time factor at
 100 Hz (steps x 0.01 s / wall time) is the most any lock-step ROS run of that graph can
 reach on this machine with this middleware: the ceiling for bench.py's
@@ -46,7 +46,7 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str, typ
     from rclpy.task import Future
     from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-    from usv_sim.nodes.common import PUBLISH_QOS, STEP_QOS, make_executor
+    from usv_transport.node import PUBLISH_QOS, STEP_QOS, make_executor
 
     rclpy.init()
     node = Node(f"probe_{name}")
@@ -190,7 +190,7 @@ def run(followers: int = 2, steps: int = 3000, executor: str = "events", typed: 
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))      # so that `finally` stops the others
     names = ["leader"] + [f"follower_{i}" for i in range(1, followers + 1)]
     fifo = ["chrt", "-f", str(rt_priority)] if rt_priority else []
-    base = fifo + [sys.executable, "-m", "usv_formation.chain_probe", "--steps", str(steps), "--executor", executor,
+    base = fifo + [sys.executable, "-m", "tools.perf.chain_probe", "--steps", str(steps), "--executor", executor,
             "--names", ",".join(names)] + (["--typed"] if typed else [])
     others = [subprocess.Popen(base + ["--role", "leader" if i == 0 else "follower", "--name", nm],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -1,4 +1,4 @@
-"""Helpers every node of the system shares: declared parameters with ranges, QoS, main()."""
+"""Helpers every node of the system shares: declared parameters with ranges, executors, main()."""
 from __future__ import annotations
 
 import contextlib
@@ -11,18 +11,9 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from usv_sim.core.scenario import ScenarioError
-from usv_sim.parent import exit_with_parent
-
-# Lock-step traffic: reliable, a few messages deep (at most one step is in flight).
-STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-# Per-step publishers keep 10 s of history (at 100 Hz) for reliable delivery: a recorder
-# starved of CPU for a while catches up instead of losing messages (the lock-step does
-# not wait for it).  Subscribers keep STEP_QOS.
-PUBLISH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+from .parent import exit_with_parent
 
 
 def sched_policy() -> str:
@@ -159,14 +150,15 @@ def bounded_shutdown():
         faulthandler.cancel_dump_traceback_later()
 
 
-def run_node(make_node, argv=None) -> int:
+def run_node(make_node, argv=None, input_errors: tuple = ()) -> int:
     """Jazzy entry point around a node factory (one node, or a list on one executor).
 
     Returns the exit code.
 
     `--executor single|events` (before --ros-args) picks the executor.  Under
-    run_scenario.sh the process ends with the script (usv_sim.parent).  A
-    NodeSetupError or ScenarioError is printed as one line and gives exit code 2.
+    run_scenario.sh the process ends with the script (usv_transport.parent).  A
+    NodeSetupError, or one of `input_errors` (a bad scenario file, say), is printed as one
+    line and gives exit code 2.
     A node with a `done_future` (rclpy.task.Future) ends the spin when it completes,
     and its `exit_code` is returned; other nodes spin until shutdown (SIGINT/SIGTERM).
     """
@@ -183,7 +175,7 @@ def run_node(make_node, argv=None) -> int:
         node = nodes[0]
         spin_until_done(executor, getattr(node, "done_future", None) or Future())
         code = getattr(node, "exit_code", 0)
-    except (NodeSetupError, ScenarioError) as exc:
+    except (NodeSetupError, *input_errors) as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,59 @@
+"""The controller's sections of a scenario file, checked where the controller is defined.
+
+`CONTROLLER_SECTIONS` is what usv_sim.core.scenario.parse_scenario is given to check
+`controller`, `default_gains` and each vessel's `gains` (usv_formation.scenario
+passes it).  The gains' units and bounds come from the fields of dssmc.Gains, the
+controller options' defaults from dssmc.ControllerConfig: one place each.
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+from usv_sim.core.strict_yaml import Reader
+
+from .dssmc import GAIN_MAX, ControllerConfig, Gains
+
+GAIN_FIELDS = {f.name: f.metadata for f in fields(Gains)}     # name -> {"unit", "positive"}
+
+
+def check_gain(name: str, value: float) -> str:
+    """'' if `value` is allowed for gain `name`, else why not (the nodes' run-time check)."""
+    if GAIN_FIELDS[name]["positive"] and not value > 0.0:
+        return f"{name} must be > 0, got {value:g}"
+    if not 0.0 <= value <= GAIN_MAX:
+        return f"{name} must be in [0, {GAIN_MAX:g}], got {value:g}"
+    return ""
+
+
+class ControllerSections:
+    """parse_scenario's checks of the controller's sections (usv_sim ControllerSections)."""
+
+    def gains(self, rg: Reader, defaults: dict) -> dict[str, float]:
+        out = {name: rg.number(name, defaults.get(name, ...), lo=0.0, lo_strict=meta["positive"], hi=GAIN_MAX)
+               for name, meta in GAIN_FIELDS.items()}
+        rg.done()
+        return out
+
+    def default_gains(self, rg: Reader) -> None:
+        self.gains(rg, {name: 1.0 for name in GAIN_FIELDS})      # every key optional here
+
+    def controller(self, rc: Reader, control_period: float) -> dict[str, Any]:
+        d = ControllerConfig()
+        out = {
+            "observer_bandwidth": rc.vector("observer_bandwidth", 3, list(d.observer_bandwidth), lo=0.0,
+                                            lo_strict=True, hi=1e4),
+            "lvtd_rr": rc.number("lvtd_rr", d.lvtd_rr, lo=0.0, lo_strict=True, hi=1e4),
+            "alpha_u_min": rc.number("alpha_u_min", d.alpha_u_min, lo=0.0, lo_strict=True, hi=10.0),
+            "anti_windup": rc.boolean("anti_windup", d.anti_windup),
+            "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
+            "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
+        }
+        rc.done()
+        if out["lvtd_rr"] * control_period >= 1.0:
+            rc.fail(rc.here("lvtd_rr"), f"lvtd_rr * control_period must be < 1 (LVTD stability), "
+                                        f"got {out['lvtd_rr']:g} * {control_period:g}")
+        return out
+
+
+CONTROLLER_SECTIONS = ControllerSections()

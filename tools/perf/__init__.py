@@ -1,0 +1,1 @@
+"""The lab: benchmarks, studies and probes of the system (not installed; run from the repository root)."""
