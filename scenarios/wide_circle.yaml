@@ -7,7 +7,7 @@
 # The follower takes case 2's follower_1 gains and limits, and followers do not feed
 # the leader's yaw acceleration forward (controller.leader_yaw_accel_feedforward):
 # in a 20-follower V that term, times a slot up to 42 m from the leader, is what
-# keeps the far followers from converging (docs/performance.md).
+# keeps the far followers from converging (docs/robustness.md).
 base: circle_parallel.yaml
 name: wide_circle
 duration: 300.0

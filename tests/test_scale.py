@@ -131,7 +131,7 @@ def test_recorder_study_measures_every_topic_set(repo, tmp_path):
     # --report prints a saved study as the run did, running nothing
     saved = tmp_path / "study.json"
     saved.write_text(json.dumps(res))
-    r = subprocess.run([str(repo / "scripts" / "recorder_study.sh"), "--report", str(saved)],
+    r = subprocess.run([str(repo / "tools" / "perf" / "recorder_study.sh"), "--report", str(saved)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stdout.strip() == report(res), r.stderr[-2000:]
 

@@ -46,7 +46,8 @@ def _node(role: str, name: str, names: list[str], steps: int, executor: str, typ
     from rclpy.task import Future
     from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-    from usv_transport.node import PUBLISH_QOS, STEP_QOS, make_executor
+    from usv_transport.node import make_executor
+    from usv_transport.qos import PUBLISH_QOS, STEP_QOS
 
     rclpy.init()
     node = Node(f"probe_{name}")

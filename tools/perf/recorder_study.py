@@ -17,7 +17,7 @@ Prints each way's median real-time factor and its overhead against `none`'s medi
 whole runs start-up included, so compare them between ways, not with a step's
 messages. From the medians it also works out the wall time a recorded message adds to
 a step on average, (1/RTF_way - 1/RTF_none) * control period / messages per step, and
-the wall time per step that the 10 % overhead of issue 6 allows. (An average: the
+the wall time per step that a 10 % recording overhead allows. (An average: the
 cost of a message need not add up linearly, see docs/performance.md.) Single runs scatter by
 ±15-30 % (docs/performance.md): read the medians, and run more rounds for smaller
 differences.
@@ -38,7 +38,7 @@ from usv_formation.scenario import load_scenario
 # way -> --record-topics (None: not recorded, "": every topic)
 SETS = {"none": None, "all": "", "lockstep": f"(?!(?:{DIAGNOSTICS})$).*", "diagnostics": DIAGNOSTICS}
 CASE = "straight_triangle"
-TARGET_PCT = 10.0      # issue 6's bound on recorder_overhead_pct
+TARGET_PCT = 10.0      # the target bound on recorder_overhead_pct
 
 
 def kernel_counters() -> dict[str, int]:

@@ -371,6 +371,9 @@ class Run:
             f.write(f"{proc.popen.pid}\n")
 
     def cleanup(self) -> None:
+        """Stop every process (SIGINT, SIGKILL after 5 s) and the reaper; once."""
+        if self.reaper.poll() is not None:
+            return
         stop_within(5.0, [p.popen for p in self.procs])
         self.reaper.kill()
         self.reaper.wait()
@@ -463,16 +466,21 @@ def launch(o: Options, t: Tuning) -> int:
     return _supervise(o, plan(o, t, scenario, root, out, bag), out, bag, most_missed, summary_table)
 
 
+class Interrupted(Exception):
+    """SIGINT or SIGTERM: stop every node (raised out of whatever the launcher waits in)."""
+
+
+def _on_signal(signum, frame):
+    for sig in (signal.SIGINT, signal.SIGTERM):      # one is enough: the stop must not be cut short
+        signal.signal(sig, signal.SIG_IGN)
+    raise Interrupted
+
+
 def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, most_missed, summary_table) -> int:
     run = Run(out)
-
-    def on_signal(signum, frame):
-        print("[run] interrupted: stopping every node", file=sys.stderr, flush=True)
-        run.cleanup()
-        sys.stdout.flush()
-        os._exit(130)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    # also when started with SIGINT ignored (a background job of a non-interactive shell)
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
     try:
         for p in procs:
             run.start(p, tee=p.name == "simulator")
@@ -495,6 +503,9 @@ def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, mo
         # controllers must still be alive at the end; one that died early is a failure
         failed = [f"{p.name} (exit {p.popen.returncode}, see {out}/logs/{p.name}.log)"
                   for p in procs if p is not sim and p is not rec and not _alive(p.popen)]
+    except Interrupted:
+        print("[run] interrupted: stopping every node", file=sys.stderr, flush=True)
+        return 130
     finally:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -2,7 +2,7 @@
 with sensor noise, through the headless core; writes DIR/<run>/metrics.json and
 DIR/comparison.md (the tables in docs/reproduction.md), and prints it.  `--sweeps`
 adds a control-period sweep, a sensor-noise sweep and the large-formation table of
-docs/performance.md (the 20-follower V of scenarios/wide_circle_v20.yaml).
+docs/robustness.md (the 20-follower V of scenarios/wide_circle_v20.yaml).
 """
 from __future__ import annotations
 
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         table += "\nControl period sweep (LVTD on):\n\n" + period_sweep(bases)
         table += "\nSensor noise sweep (seed 1; scale 1 = " + ", ".join(
             f"{k} {v:g}" for k, v in NOISE_FULL.items()) + "):\n\n" + noise_sweep(bases)
-        table += ("\nThe 20-follower V of wide_circle_v20.yaml (docs/performance.md):\n\n"
+        table += ("\nThe 20-follower V of wide_circle_v20.yaml (docs/robustness.md):\n\n"
                   + large_formation_table(Path(args.scenarios)))
     (out / "comparison.md").write_text(table)
     print(table)

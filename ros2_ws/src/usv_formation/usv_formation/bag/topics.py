@@ -17,7 +17,7 @@ VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
 LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}
 # Topics only the recorder reads: their publishers send them only while subscribed
-# (docs/performance.md, "Recording"); the rest of the per-step topics also reach a node.
+# (docs/performance.md, "What was tried and rejected"); the rest of the per-step topics also reach a node.
 DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose"
 
 

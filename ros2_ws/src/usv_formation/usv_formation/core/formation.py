@@ -81,7 +81,7 @@ class FollowerControl:
     r_l' a of geometry.follower_reference).  Those terms scale with the slot's
     distance from the leader: in a large formation they turn the leader's response
     to the oscillating yaw disturbance into a lateral acceleration that a far,
-    underactuated follower cannot follow (docs/performance.md, the 20-follower V).
+    underactuated follower cannot follow (docs/robustness.md, "A 20-follower V").
     """
 
     def __init__(self, scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None, xp=SCALAR_MATH):
