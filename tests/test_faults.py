@@ -66,7 +66,11 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
         # the first progress line after 2 s of stepping: the graph settled (a follower killed
         # 0.1 s in once never answered again after its restart, in CI, cause not known), and
         # the run far from its end at 20x (the default 5 s came near it on a fast host)
-        run = _start_run(scen, out, domain, "--step-timeout", "2.0", env={"USV_PROGRESS_PERIOD": "2"})
+        # over UDP: the replacement below starts while the simulator is stopped, and Fast DDS's
+        # shared-memory transport can self-deadlock creating a node whose peer's port is not
+        # served (its issue #6485, docs/reliability.md); the transport is not under test
+        run = _start_run(scen, out, domain, "--step-timeout", "2.0",
+                         env={"USV_PROGRESS_PERIOD": "2", "USV_TRANSPORT": "udp"})
         try:
             _wait_log(out / "logs" / "simulator.log", "real-time factor")
             victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")
@@ -77,7 +81,8 @@ def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
             # Hold the simulator while the replacement starts, so that the run cannot end
             # before it is up: the race is the machine's load, not what is under test.
             os.kill(simulator[0], signal.SIGSTOP)
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="SYSTEM_DEFAULT",
+                       FASTRTPS_DEFAULT_PROFILES_FILE=str(REPO / "scripts" / "fastdds_udp.xml"))
             restart_log = out / "logs" / "follower_2.restarted.log"
             try:
                 # A replacement started right after the SIGKILL has, once in many runs, failed to

@@ -141,3 +141,12 @@ def test_step_pairs_wait_for_both_and_forget_older_steps():
     assert p.pop(1) is None and p.pop(2) is None
     p.own[2] = "own 2"
     assert p.pop(2) == ("own 2", "leader 2") and not p.own and not p.leader
+
+
+def test_a_fleet_nodes_rows_are_answers_and_nan_is_no_desired_point():
+    b = _barrier(n=3)
+    seen = []
+    took = b.take_rows(0, [1, 2], np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([[5.0, 6.0], [np.nan, np.nan]]),
+                       0.01, check=lambda i, tau: seen.append(i))
+    assert took and seen == [1, 2]
+    assert b.has_cmd.tolist() == [False, True, True] and b.has_desired.tolist() == [False, True, False]

@@ -5,10 +5,12 @@ import contextlib
 import faulthandler
 import os
 import sys
+import time
 import traceback
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
@@ -81,8 +83,15 @@ def subscribe_decoded(node: Node, msg_type, topic: str, decode, callback, qos):
     return node.create_subscription(msg_type, topic, on_data, qos, raw=True)
 
 
-def accept_all(_params) -> SetParametersResult:
-    return SetParametersResult(successful=True)
+def wait_for_acks(publishers, seconds: float) -> bool:
+    """Wait up to `seconds` in all until every subscriber of every publisher (reliable)
+    acknowledged what it was sent; False if time ran out first."""
+    deadline = time.monotonic() + seconds
+    for pub in publishers:
+        left = deadline - time.monotonic()
+        if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+            return False
+    return True
 
 
 def make_executor(kind: str, context=None):

@@ -108,6 +108,20 @@ class StepBarrier:
         self.n_answered += bool(self.has_cmd[i])
         return True
 
+    def take_rows(self, k: int, idx, tau: np.ndarray, desired: np.ndarray, now: float, check=None) -> bool:
+        """A fleet node's answers for step k, one row per vessel index in `idx`; a row whose
+        desired point is NaN has none this step (a stale leader).  `check(i, tau)` sees every
+        command.  True if any was one the barrier waited for."""
+        took = False
+        for row, i in enumerate(idx):
+            cmd = (float(tau[row, 0]), float(tau[row, 1]))
+            if check is not None:
+                check(i, cmd)
+            took |= self.take_cmd(i, k, cmd, now)
+            if np.isfinite(desired[row]).all():
+                took |= self.take_desired(i, k, (float(desired[row, 0]), float(desired[row, 1])), now)
+        return took
+
     def answered(self) -> np.ndarray:
         return self.has_cmd & self.has_desired
 

@@ -19,7 +19,6 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -31,7 +30,7 @@ from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.core.simulation import Simulation
 from usv_transport import messages as msg
-from usv_transport.node import DeclaredParameters, NodeSetupError, run_node, subscribe_decoded
+from usv_transport.node import DeclaredParameters, NodeSetupError, run_node, subscribe_decoded, wait_for_acks
 from usv_transport.qos import LATCHED, MEMBERS_QOS, PUBLISH_QOS, STEP_QOS
 
 WATCHDOG_PERIOD_S = 0.02
@@ -138,20 +137,18 @@ class SimulatorNode(Node):
         except ValueError as exc:
             self.get_logger().error(f"ignoring a malformed fleet command: {exc}", throttle_duration_sec=1.0)
             return
-        took, now = False, time.monotonic()
-        for row, i in enumerate(idx):
-            took |= self._take_cmd(i, k, (float(tau[row, 0]), float(tau[row, 1])))
-            if np.isfinite(desired[row]).all():       # NaN: no desired point this step (a stale leader)
-                took |= self.barrier.take_desired(i, k, (float(desired[row, 0]), float(desired[row, 1])), now)
-        if took:
+        if self.barrier.take_rows(k, idx, tau, desired, time.monotonic(), self._warn_non_finite):
             self._maybe_advance()
 
     def _take_cmd(self, i: int, k: int, tau: tuple[float, float]) -> bool:
+        self._warn_non_finite(i, tau)
+        return self.barrier.take_cmd(i, k, tau, time.monotonic())
+
+    def _warn_non_finite(self, i: int, tau) -> None:
         if not (math.isfinite(tau[0]) and math.isfinite(tau[1])):
             # the actuator gives zero thrust for it (FleetPlant.apply_limits); say so, once a second
             self.get_logger().warning(f"{self.names[i]}: non-finite command {tau}: zero thrust",
                                       throttle_duration_sec=1.0)
-        return self.barrier.take_cmd(i, k, tau, time.monotonic())
 
     # --- stepping -----------------------------------------------------------------
     def _publish_step(self, vessels) -> None:
@@ -286,12 +283,9 @@ class SimulatorNode(Node):
             self.get_logger().info(self.sim.done_line(metrics, wall))
         self.done_pub.publish(UInt64(data=self.barrier.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
-        deadline = time.monotonic() + 3.0
-        for pub in [self.done_pub, self.fleet_pub, *self.odom_pubs, self.truth_pub, self.missed_pub, self.clock_pub]:
-            left = deadline - time.monotonic()
-            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-                self.get_logger().warning("not every subscriber acknowledged the last messages")
-                break
+        if not wait_for_acks([self.done_pub, self.fleet_pub, *self.odom_pubs, self.truth_pub, self.missed_pub,
+                              self.clock_pub], 3.0):
+            self.get_logger().warning("not every subscriber acknowledged the last messages")
         self.done_future.set_result(exit_code)
 
 
