@@ -282,6 +282,8 @@ def test_analyze_reads_the_headless_series(recorded):
     assert np.array_equal(run.tau, headless.series[:, :, [col["tau_u"], col["tau_r"]]])
     assert np.array_equal(run.d_true, headless.series[:, :, [col["d_u"], col["d_v"], col["d_r"]]])
     assert np.array_equal(run.d_hat, headless.series[:, :, [col["d_hat_u"], col["d_hat_v"], col["d_hat_r"]]])
+    # the states figure's desired u, v: the virtual velocities of eq. (18), every step of every vessel
+    assert run.virtual.shape == run.d_hat.shape[:2] + (2,) and np.isfinite(run.virtual).all()
 
 
 def test_analyze_gives_the_live_metrics(recorded):
@@ -487,3 +489,46 @@ def test_replay_republishes_every_message_with_clock(recorded):
     assert len(got) == 150
     assert clock and clock[-1].sec * 10**9 + clock[-1].nanosec == 1_490_000_000   # the last step's time
     assert all(a.sec * 10**9 + a.nanosec <= b.sec * 10**9 + b.nanosec for a, b in zip(clock, clock[1:]))
+
+
+def test_replay_waits_for_its_subscriber_and_has_help(repo, recorded):
+    """scripts/replay.sh --wait-for 1 --topic T: a subscriber in another process gets every
+    message of T (without the wait, the first ones go out before discovery matched it);
+    --help lists the options and exits 0."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.task import Future
+
+    h = subprocess.run([str(repo / "scripts" / "replay.sh"), "--help"], capture_output=True, text=True, timeout=60)
+    assert h.returncode == 0 and "--wait-for N" in h.stderr and "--delay S" in h.stderr, h.stderr
+    _, bag_path, _ = recorded
+    got = []
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            listener = rclpy.create_node("listener", context=ctx)
+            deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            listener.create_subscription(Odometry, "/follower_1/odom", lambda m: got.append(m), deep)
+            player = subprocess.Popen([str(repo / "scripts" / "replay.sh"), str(bag_path), "--rate", "20", "--delay", "0",
+                                       "--wait-for", "1", "--topic", "/follower_1/odom"],
+                                      env=dict(os.environ, ROS_DOMAIN_ID=str(domain)), stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, text=True)
+            from usv_transport.node import make_executor
+            ex = make_executor("single", ctx)
+            ex.add_node(listener)
+            pending = Future()
+            deadline = time.monotonic() + 60
+            while player.poll() is None and time.monotonic() < deadline:
+                ex.spin_until_future_complete(pending, timeout_sec=0.1)
+            end = time.monotonic() + 2.0
+            while len(got) < 150 and time.monotonic() < end:
+                ex.spin_until_future_complete(pending, timeout_sec=0.1)
+            out = player.communicate(timeout=30)[0]
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    assert player.returncode == 0, out
+    assert "once 1 subscriber(s) match /follower_1/odom" in out
+    assert len(got) == 150

@@ -92,3 +92,22 @@ def test_same_seed_same_numbers(repo):
     s = load_scenario(repo / "scenarios" / "circle_parallel_noise.yaml")
     a, b = run_headless(s, steps=1500), run_headless(s, steps=1500)
     assert np.array_equal(a.series, b.series)
+
+
+def test_a_short_run_scores_its_second_half_and_says_never_for_a_vessel_still_outside():
+    """A 40 s run: the steady window is its last 20 s (not 50 s holding the start-up); a
+    vessel outside the band at the end has not settled (None, 'never'), not 'settled at
+    the last sample'; the table says when the window starts before a vessel settled."""
+    from usv_sim.core.metrics import MetricsAccumulator, summary_table
+    acc = MetricsAccumulator(["a", "b"], ["leader", "follower"], 0.5, 0.2)
+    for k in range(80):                                       # 40 s
+        t = k * 0.5
+        acc.add([1.0 if t < 10 else 0.05, 1.0 if t < 30 or t == 39.5 else 0.1], np.zeros((2, 2)))
+    m = acc.result("short", True)
+    assert m["steady_window_s"] == 20.0
+    a, b = m["vessels"]["a"], m["vessels"]["b"]
+    assert a["settled"] and a["settling_time_s"] == 9.5 and a["steady_rms_error_m"] == pytest.approx(0.05)
+    assert not b["settled"] and b["settling_time_s"] is None
+    assert m["formation"] == {"settled": False, "settling_time_s": None, "steady_rms_error_m": b["steady_rms_error_m"]}
+    table = summary_table(m)
+    assert "never" in table and "note: the steady window (the last 20 s) starts before b settled" in table

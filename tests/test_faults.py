@@ -1,6 +1,7 @@
 """Faults in multi-process runs, through scripts/run_scenario.sh as a user runs it."""
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -139,6 +140,14 @@ def test_ctrl_c_stops_everything_and_finalizes_the_bag(tmp_path, scenario):
     bag = read_bag(out / "straight_triangle.mcap")
     assert bag.complete, bag.problems
     assert bag.count("/leader/odom") > 0
+    # a quiet stop: no node prints a traceback, and the run says what the bag holds
+    for log in (out / "logs").glob("*.log"):
+        text = log.read_text()
+        assert "Traceback" not in text and "[FATAL]" not in text and "Failed to publish" not in text, (log, text)
+    assert re.search(r"\[run\] kept the partial bag .*straight_triangle\.mcap: [\d.]+ s of the 200 s run", stderr)
+    a = subprocess.run([str(REPO / "scripts" / "analyze.sh"), str(out / "straight_triangle.mcap"), "--no-figures",
+                        "--out", str(tmp_path / "an")], capture_output=True, text=True, timeout=120)
+    assert a.returncode == 4 and "the run stopped early" in a.stderr, a.stderr
 
 
 @pytest.mark.parametrize("priority", [{}, {"USV_RECORDER_NICE": "idle"}], ids=["nice10", "sched_idle"])

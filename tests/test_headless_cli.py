@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-KEYS = {"settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m",
+KEYS = {"settled", "settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m",
         "max_abs_tau_u", "max_abs_tau_r", "tau_r_total_variation", "role"}
 
 
@@ -23,10 +23,13 @@ def test_simulate_writes_metrics_and_timeseries(repo, tmp_path):
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["scenario"] == "straight_triangle" and m["lvtd"] is False
     assert m["duration_s"] == 20.0 and m["control_period_s"] == 0.01 and m["band_m"] == 0.2
+    assert m["steady_window_s"] == 10.0                 # a 20 s run: its second half, not the last 50 s
     assert set(m["vessels"]) == {"leader", "follower_1", "follower_2"}
     for v in m["vessels"].values():
         assert set(v) == KEYS
-    assert m["formation"]["settling_time_s"] == max(v["settling_time_s"] for v in m["vessels"].values())
+    assert m["formation"]["settled"] == all(v["settled"] for v in m["vessels"].values())
+    if m["formation"]["settled"]:
+        assert m["formation"]["settling_time_s"] == max(v["settling_time_s"] for v in m["vessels"].values())
     header = (tmp_path / "out" / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "follower_2.d_hat_r" in header and "leader.x_d" in header
     assert len((tmp_path / "out" / "timeseries.csv").read_text().splitlines()) == 2001

@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 
 from rosutil import private_domain
 from usv_formation.nodes.follower_node import FollowerNode
+from usv_transport.node import NodeSetupError
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.disturbance import DisturbanceSpec, FleetDisturbance
 from usv_sim.core.model import VesselParams
@@ -74,8 +75,31 @@ def test_running_node_refuses_out_of_range_gains(circle_path):
                 ok = node.set_parameters([Parameter("k1", value=5.0)])[0]
                 assert ok.successful and node.controller.g.k1 == 5.0
                 assert not node.set_parameters([Parameter("lockstep", value=False)])[0].successful  # read-only
+                ok = node.set_parameters([Parameter("k2", value=3)])[0]         # an integer for a float gain
+                assert ok.successful and node.controller.g.k2 == 3.0
             finally:
                 node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+
+
+def test_an_integer_is_taken_for_a_float_parameter_at_start(circle_path):
+    """`-p k1:=3`: rclpy types the override as an integer; the node takes it as 3.0."""
+    with private_domain() as domain:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = FollowerNode(context=ctx, namespace="/follower_1",
+                                parameter_overrides=[Parameter("scenario", value=str(circle_path)),
+                                                     Parameter("k1", value=3), Parameter("leader_timeout_s", value=2)])
+            try:
+                assert node.get_parameter("k1").value == 3.0 and node.controller.g.k1 == 3.0
+                assert node.leader_timeout == 2.0
+            finally:
+                node.destroy_node()
+            with pytest.raises(NodeSetupError, match="parameter 'T1': T1 must be > 0, got 0"):
+                FollowerNode(context=ctx, namespace="/follower_1",
+                             parameter_overrides=[Parameter("scenario", value=str(circle_path)), Parameter("T1", value=0)])
         finally:
             rclpy.try_shutdown(context=ctx)
 

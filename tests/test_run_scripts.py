@@ -1,6 +1,7 @@
 """scripts/run_scenario.sh as a user runs it: one process per node, parity, clean exit."""
 import json
 import os
+import re
 import struct
 import subprocess
 import time
@@ -48,6 +49,13 @@ def test_multiprocess_run_equals_headless(repo, tmp_path, line_path):
     assert_same_metrics(json.loads((tmp_path / "an" / "metrics.json").read_text()), ros, tol=0.0)
     for fig in ("trajectories", "states", "disturbance_observer", "commands"):
         assert (tmp_path / "an" / f"{fig}.png").stat().st_size > 10_000
+    # bag_info.sh: what the bag holds, and the run that made it; no channel the run never used
+    info = subprocess.run([str(repo / "scripts" / "bag_info.sh"), str(bag)], capture_output=True, text=True, timeout=120)
+    assert info.returncode == 0, info.stderr[-2000:]
+    assert f"made by:     scripts/run_scenario.sh {p} --no-lvtd --out {tmp_path / 'out'}" in info.stdout
+    assert "duration:    5.99 s of simulation time of 6 s planned" in info.stdout
+    assert re.search(r"^  /follower_2/cmd_wrench +600  geometry_msgs/msg/WrenchStamped$", info.stdout, re.M), info.stdout
+    assert "/fleet/" not in info.stdout and "/parameter_events" not in info.stdout
 
 
 @pytest.mark.parametrize("args, env, expect", [
@@ -88,7 +96,6 @@ def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path
     """USV_TRANSPORT=udp: the same numbers as the headless run, the bag whole, and no Fast DDS
     shared-memory file for the run's domain (ports 7400 + 250 d ... + 249) while it runs;
     the default (shm) run beside it shows that the watch sees them."""
-    import re
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 3.0\n")
     out = tmp_path / "out"
@@ -538,3 +545,29 @@ def test_repeat_test_counts_passes_and_failures(repo, tmp_path):
     r = subprocess.run([str(repo / "tools" / "perf" / "repeat_test.sh"), "-n", "0", ok], cwd=repo,
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "-n must be a whole number >= 1, got '0'" in r.stderr
+
+
+def test_a_simulator_started_alone_says_what_it_waits_for(repo, line_path):
+    """A node started by hand with no peers: a line every 5 s naming the vessels without a
+    controller, then the start without them (zero thrust) after startup_timeout_s."""
+    from rosutil import private_domain
+    sim = repo / "ros2_ws" / "install" / "usv_sim" / "lib" / "usv_sim" / "simulator"
+    with private_domain() as domain:
+        r = subprocess.run([str(sim), "--ros-args", "-p", f"scenario:={line_path}", "-p", "startup_timeout_s:=6",
+                            "-p", "steps:=5"], env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                           capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "waiting for the controllers of leader, follower_1, follower_2" in r.stderr
+    assert "starting without controller(s) for leader, follower_1, follower_2" in r.stderr
+
+
+def test_a_recorded_real_time_run_ends_quietly(repo, tmp_path, line_path):
+    """In real time a last message in flight is normal: the recorder finalizes once the
+    topics go quiet after the end, with no warning about missing messages."""
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 2.0\n")
+    r = _run(repo, p, "--realtime", "2", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    log = (tmp_path / "out" / "logs" / "recorder.log").read_text()
+    assert "wrote" in log and "fewer than" not in log and "[run] warning" not in r.stderr, log
+    assert read_bag(tmp_path / "out" / "straight_triangle.mcap").complete

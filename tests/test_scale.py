@@ -42,8 +42,10 @@ def test_batch_equals_single_runs(line_path):
         single = run_headless(dataclasses.replace(s, seed=seed)).metrics
         assert m["seed"] == seed
         for name, v in single["vessels"].items():
+            assert m["vessels"][name]["settled"] == v["settled"], (seed, name)
             for key in ("settling_time_s", "steady_rms_error_m", "max_abs_tau_r", "tau_r_total_variation"):
-                assert m["vessels"][name][key] == pytest.approx(v[key], rel=1e-9, abs=1e-9), (seed, name, key)
+                want = v[key] if v[key] is None else pytest.approx(v[key], rel=1e-9, abs=1e-9)
+                assert m["vessels"][name][key] == want, (seed, name, key)
 
 
 def test_seeds_draw_different_plants(line_path):

@@ -116,7 +116,7 @@ def test_bad_vessels(tmp_path, circle_path, vessels, field, bound):
 
 def test_missing_gain_is_named(tmp_path, circle_path):
     p = _write(tmp_path, f"base: {circle_path}\n" + _vessels(LEADER.replace("eta2: 0.1, ", "") + _follower("f1")))
-    with pytest.raises(ScenarioError, match=r"vessels\[0\]\.gains\.eta2: missing"):
+    with pytest.raises(ScenarioError, match=r"vessels\[0\]\.gains\.eta2 \(vessel 'leader'\): missing"):
         load_scenario(p)
 
 
@@ -155,5 +155,44 @@ def test_pi_strings():
     s = parse_scenario(data, "x.yaml")
     assert s.vessels[1].offset == pytest.approx((0.0, -5.0), abs=1e-12)
     data["vessels"][1]["offset"] = {"L": 5, "theta": "pie"}
-    with pytest.raises(ScenarioError, match=r"vessels\[1\]\.offset\.theta: must be a number"):
+    with pytest.raises(ScenarioError, match=r"vessels\[1\]\.offset\.theta \(vessel 'follower_1'\): must be a number"):
         parse_scenario(data, "x.yaml")
+
+
+def test_a_base_mapping_of_another_type_is_replaced_whole_and_null_removes_a_key(tmp_path, line_path):
+    """A lemniscate reference over the straight line keeps none of the line's fields, and
+    `key: null` takes a base value away (its default applies)."""
+    p = _write(tmp_path, f"base: {line_path}\nreference: {{type: lemniscate, size: 15.0}}\n")
+    assert load_scenario(p).reference == {"type": "lemniscate", "size": 15.0, "omega": 0.04, "center": (0.0, 0.0)}
+    q = _write(tmp_path, f"base: {line_path}\nreference: {{start: null}}\n", "q.yaml")
+    assert load_scenario(q).reference["start"] == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("over, says", [
+    ('duration: "40"', 'duration: must be a number (or like \'pi/2\', \'-5*pi/12\'), got "40" (a string: write the '
+                       'number without quotes)'),
+    ("duration: true", "duration: must be a number, got true"),
+    ("lvtd: 1", "lvtd: must be true or false, got 1"),
+])
+def test_values_are_quoted_as_yaml_spells_them(tmp_path, line_path, over, says):
+    p = _write(tmp_path, f"base: {line_path}\n{over}\n")
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(p)
+    assert str(err.value) == f"{p}: {says}"
+
+
+def test_a_typo_is_an_unknown_key_with_the_nearest_name_and_the_vessel_is_named(tmp_path, line_path):
+    data = read_scenario_data(line_path)
+    gains = data["vessels"][1]["gains"]
+    gains["k_2"] = gains.pop("k2")
+    with pytest.raises(ScenarioError, match=r"vessels\[1\]\.gains\.k_2 \(vessel 'follower_1'\): unknown key; "
+                                            r"did you mean 'k2'\?"):
+        parse_scenario(data, "typo.yaml")
+    data = read_scenario_data(line_path)
+    data["model"]["m_11"] = data["model"].pop("m11", 1.0)
+    with pytest.raises(ScenarioError, match=r"model\.m_11: unknown key; did you mean 'm11'\?"):
+        parse_scenario(data, "typo.yaml")
+    data = read_scenario_data(line_path)
+    del data["vessels"][2]["offset"]
+    with pytest.raises(ScenarioError, match=r"vessels\[2\]\.offset \(vessel 'follower_2'\): missing"):
+        parse_scenario(data, "nooffset.yaml")

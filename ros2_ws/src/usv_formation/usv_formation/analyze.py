@@ -9,7 +9,8 @@ Reads a recorded run without a live ROS graph and
     desired (Fig. 3/8), observer estimate against true disturbance (Fig. 4/9),
     surge force and yaw moment (Fig. 5/10) and, with --compare, the position error
     of the two runs (Fig. 6/11; e.g. with and without LVTD).
-A truncated or damaged bag is analyzed as far as it can be read, with a warning.
+A truncated or damaged bag, or the bag of a run that stopped early (Ctrl-C), is analyzed
+as far as it goes, with a warning and exit code 4.
 A split bag (`run_scenario.sh --split-bag`) is given by the name it was recorded as,
 DIR/<scenario>.mcap; its pieces <scenario>_0.mcap, _1.mcap ... are read in order.
 Exit: 0 done, 2 not a readable bag, 4 analyzed with parts missing.
@@ -32,6 +33,7 @@ from .cli import out_folder
 
 
 D_HAT = ("d_hat_u", "d_hat_v", "d_hat_r")     # the observer's estimate in control_terms
+VIRTUAL = ("alpha_u", "alpha_v")               # the virtual (desired) surge and sway velocities, eq. (18)
 
 
 @dataclass
@@ -47,6 +49,7 @@ class Run:
     d_true: np.ndarray       # (K, n, 3)
     d_hat: np.ndarray        # (K, n, 3)
     missed: np.ndarray       # (K, n) bool
+    virtual: np.ndarray      # (K, n, 2) alpha_u, alpha_v
 
     @property
     def names(self) -> list[str]:
@@ -79,6 +82,7 @@ def load_run(path) -> Run:
     tau = np.zeros((K, n, 2))
     d_true = np.full((K, n, 3), np.nan)
     d_hat = np.full((K, n, 3), np.nan)
+    virtual = np.full((K, n, 2), np.nan)
     missed = np.zeros((K, n), bool)
     for k, x, d, applied in truth:
         state[k], d_true[k], tau[k] = x, d, applied
@@ -89,13 +93,15 @@ def load_run(path) -> Run:
         for k, m in steps(f"/{nm}/control_terms"):
             if k < K and D_HAT[-1] in m.name:
                 d_hat[k, i] = [m.position[m.name.index(name)] for name in D_HAT]
+                virtual[k, i] = [m.position[m.name.index(name)] for name in VIRTUAL]
     if "/simulator/missed" in bag.topics:
         for _, m in bag.decoded("/simulator/missed"):
             k, idx = m.data[0], list(m.data[1:])
             if k < K:
                 missed[k, idx] = True
     state[:, :, 2] = np.unwrap(state[:, :, 2], axis=0) if np.isfinite(state[:, :, 2]).all() else state[:, :, 2]
-    return Run(info, bag, np.arange(K) * info["control_period_s"], state, desired, tau, d_true, d_hat, missed)
+    return Run(info, bag, np.arange(K) * info["control_period_s"], state, desired, tau, d_true, d_hat, missed,
+               virtual)
 
 
 def position_error(run: Run) -> np.ndarray:
@@ -153,12 +159,15 @@ def figures(run: Run, out: Path, other: Run | None = None) -> list[Path]:
             line, = ax.plot(run.t, run.state[:, i, j], lw=1, label=nm)
             if j < 2:
                 ax.plot(run.t, run.desired[:, i, j], "--", lw=0.8, color=line.get_color())
+            elif j in (3, 4):               # u, v against the virtual velocities alpha_u, alpha_v
+                ax.plot(run.t, run.virtual[:, i, j - 3], "--", lw=0.8, color=line.get_color())
         ax.set_ylabel(f"{q} [{u}]")
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"States (solid) and desired positions (dashed): {label}")
+    fig.suptitle(f"States (solid), desired position and virtual velocities alpha_u, alpha_v of eq. (18) "
+                 f"(dashed; the law sets no desired psi or r): {label}", fontsize=9)
     save(fig, "states.png")
 
     # Fig. 4/9: observer
@@ -211,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("bag")
     ap.add_argument("--compare", default=None, help="a second bag (e.g. the same scenario without LVTD)")
     ap.add_argument("--out", default=None, help="output folder (default: <bag folder>/analysis)")
-    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--no-figures", action="store_true", help="write metrics.json only, no figures")
     args = ap.parse_args(argv)
     try:
         run = load_run(args.bag)
@@ -226,6 +235,12 @@ def main(argv: list[str] | None = None) -> int:
             for problem in r.bag.problems:
                 print(f"warning: {p}: {problem}", file=sys.stderr)
             print(f"warning: {p}: analyzing the {len(r.t)} steps that could be read", file=sys.stderr)
+        planned = r.info.get("steps") if r is not None else None
+        if r is not None and planned and len(r.t) < planned:
+            incomplete = True
+            h = r.info["control_period_s"]
+            print(f"warning: {p}: the bag holds {len(r.t) * h:g} s of a {planned * h:g} s run: the run stopped "
+                  "early, and the metrics are those of what was recorded", file=sys.stderr)
     out = out_folder(args.out or Path(args.bag).resolve().parent / "analysis")
     if out is None:
         return 2

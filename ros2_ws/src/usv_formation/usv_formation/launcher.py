@@ -91,6 +91,7 @@ class Options:
     record: bool = True
     split: float = 0.0
     record_topics: str = ""
+    command: str = ""              # the command line as given, for the bag's run info
 
 
 def parse_args(argv: list[str]) -> Options:
@@ -124,6 +125,7 @@ def parse_args(argv: list[str]) -> Options:
             o.scenario = a
     if not o.scenario:
         raise UsageError("no scenario file given", usage=True)
+    o.command = shlex.join(["scripts/run_scenario.sh", *argv])
     if o.fleet and o.group:
         raise UsageError("--fleet and --group-followers: choose one")
     if o.fleet and o.record and not o.in_process:
@@ -241,7 +243,8 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
         topics = ["-p", "topics_regex:='" + o.record_topics.replace("'", "''") + "'"] if o.record_topics else []
         procs.append(Process("recorder", t.recorder_prio + exe("usv_formation", "recorder") + [
             "--ros-args", "-p", f"scenario:={o.scenario}", "-p", f"path:={bag}",
-            "-p", f"max_bag_duration_s:={o.split}", *topics, *lvtd]))
+            "-p", f"max_bag_duration_s:={o.split}", "-p", f"lockstep:={str(not o.realtime).lower()}",
+            "-p", "command:='" + o.command.replace("'", "''") + "'", *topics, *lvtd]))
     if not o.fleet_leader:
         procs.append(Process(scenario.leader.name, t.node_wrap + exe("usv_formation", "leader") + [
             "--ros-args", "-r", f"__ns:=/{scenario.leader.name}", *common]))
@@ -466,6 +469,20 @@ def launch(o: Options, t: Tuning) -> int:
     return _supervise(o, plan(o, t, scenario, root, out, bag), out, bag, most_missed, summary_table)
 
 
+def _bag_holds(bag: Path, o: Options) -> str:
+    """One line on what a stopped run's bag holds."""
+    from .bag.info import bag_info
+    from .bag.reader import BagError
+    try:
+        info = bag_info(bag)
+    except BagError:
+        return f"no bag was written ({bag})"
+    planned = info.run.get("steps", 0) * info.run.get("control_period_s", 0.0)
+    whole = "" if not info.problems else " (not finalized: analyze.sh reads what it can)"
+    return (f"kept the partial bag {bag}: {info.duration_s:.1f} s of the {planned:g} s run{whole}; "
+            "analyze.sh warns that it stopped early")
+
+
 class Interrupted(Exception):
     """SIGINT or SIGTERM: stop every node (raised out of whatever the launcher waits in)."""
 
@@ -505,6 +522,9 @@ def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, mo
                   for p in procs if p is not sim and p is not rec and not _alive(p.popen)]
     except Interrupted:
         print("[run] interrupted: stopping every node", file=sys.stderr, flush=True)
+        run.cleanup()
+        if bag is not None:
+            print(f"[run] {_bag_holds(bag, o)}", file=sys.stderr)
         return 130
     finally:
         signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -34,6 +34,9 @@ from .cli import out_folder
 from .core.batch import run_batch
 
 
+RULE = "every vessel's steady RMS error finite and below the {band:g} m band"
+
+
 def _overrides(args) -> dict:
     return {"plant_error": {"mass": args.plant_error, "damping": args.plant_error},
             "initial_spread": {"position": args.spread, "heading": 0.1 if args.spread > 0 else 0.0},
@@ -84,6 +87,11 @@ def main(argv: list[str] | None = None) -> int:
     out = out_folder(args.out or f"runs/montecarlo_{base.name}{'' if lvtd else '_nolvtd'}")
     if out is None:
         return 2
+    phases = "random disturbance phases" if args.random_phases else "the scenario's disturbance phases"
+    heading = 0.1 if args.spread > 0 else 0.0
+    print(f"each run: plant masses and damping x (1 + U(-{args.plant_error:g}, {args.plant_error:g})), initial "
+          f"positions + U(-{args.spread:g}, {args.spread:g}) m and headings + U(-{heading:g}, {heading:g}) rad, "
+          f"{phases}, the scenario's sensor noise", file=sys.stderr)
     seeds = [args.seed + i for i in range(args.runs)]
     workers = max(1, min(args.workers, args.runs))
     chunks = [seeds[i::workers] for i in range(workers)]
@@ -97,8 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     band = scenario.band_m
     rms = np.array([m["formation"]["steady_rms_error_m"] for m in results], float)
-    settle = np.array([m["formation"]["settling_time_s"] for m in results], float)
+    settle = np.array([m["formation"]["settling_time_s"] for m in results], float)     # None (never): NaN
     converged = np.isfinite(rms) & (rms < band)
+    settled = converged & np.isfinite(settle)
     order = np.argsort(np.where(np.isfinite(rms), rms, np.inf))[::-1]
     worst = [results[i]["seed"] for i in order[:5]]
     (out / "worst").mkdir(exist_ok=True)
@@ -109,23 +118,28 @@ def main(argv: list[str] | None = None) -> int:
     with open(out / "runs.csv", "w") as f:
         f.write("seed,converged,formation_settling_time_s,formation_steady_rms_error_m\n")
         for m, c in zip(results, converged):
-            f.write(f"{m['seed']},{int(c)},{m['formation']['settling_time_s']:.4f},"
+            st = m["formation"]["settling_time_s"]
+            f.write(f"{m['seed']},{int(c)},{'never' if st is None else format(st, '.4f')},"
                     f"{m['formation']['steady_rms_error_m']:.6f}\n")
     pct = lambda a, q: float(np.percentile(a, q)) if len(a) else None  # noqa: E731
     summary = {"scenario": base.name, "lvtd": lvtd, "runs": args.runs, "seed": args.seed,
                "plant_error": args.plant_error, "initial_spread_m": args.spread,
                "random_phases": args.random_phases, "noise": dataclasses.asdict(scenario.noise),
-               "converged_share": float(converged.mean()), "band_m": band,
-               "settling_time_s": {"median": pct(settle[converged], 50), "p90": pct(settle[converged], 90),
-                                   "max": float(settle[converged].max()) if converged.any() else None},
+               "converged_share": float(converged.mean()), "band_m": band, "convergence_rule": RULE.format(band=band),
+               "steady_window_s": results[0]["steady_window_s"],
+               "settling_time_s": {"median": pct(settle[settled], 50), "p90": pct(settle[settled], 90),
+                                   "max": float(settle[settled].max()) if settled.any() else None},
                "steady_rms_error_m": {"median": pct(rms, 50), "p90": pct(rms, 90), "max": float(np.nanmax(rms))},
                "worst_seeds": worst, "wall_time_s": wall, "workers": workers}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    _histograms(out, settle[converged], rms, base.name, lvtd, band)
+    _histograms(out, settle[settled], rms, base.name, lvtd, band)
+    median = summary["settling_time_s"]["median"]
     print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {workers} process(es): "
-          f"{converged.mean() * 100:.1f} % converged; settling median {summary['settling_time_s']['median']} s, "
+          f"{converged.mean() * 100:.1f} % converged; settling median "
+          f"{'n/a (no run converged)' if median is None else f'{median:.2f} s'}, "
           f"steady RMS median {summary['steady_rms_error_m']['median']:.4f} m, p90 "
           f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
+    print(f"converged: {summary['convergence_rule']} (steady window: the last {summary['steady_window_s']:g} s)")
     return 0
 
 
@@ -134,7 +148,11 @@ def _histograms(out: Path, settle, rms, name, lvtd, band) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    axes[0].hist(settle, bins=40)
+    if len(settle):
+        axes[0].hist(settle, bins=40)
+    else:
+        axes[0].text(0.5, 0.5, "no run converged:\nno settling time to show", ha="center", va="center",
+                     transform=axes[0].transAxes)
     axes[0].set_xlabel("formation settling time [s]")
     axes[0].set_ylabel("runs [-]")
     finite = rms[np.isfinite(rms)]

@@ -27,8 +27,14 @@ PAPER_SETTLING = "10-30 s"
 
 
 def _settle(m, s):
-    """Settling time, or 'never' when the error was outside the band at the last sample."""
-    return "never" if s >= m["duration_s"] - 1.5 * m["control_period_s"] else f"{s:.1f}"
+    """Settling time, or 'never' (None: the error was outside the band at the last sample)."""
+    return "never" if s is None else f"{s:.1f}"
+
+
+def _last(settling_times):
+    """The latest of several settling times; None if any never settled."""
+    times = list(settling_times)
+    return None if any(t is None for t in times) else max(times)
 
 
 def _row(name, lvtd, m):
@@ -36,7 +42,7 @@ def _row(name, lvtd, m):
     followers = [v for v in vs.values() if v["role"] == "follower"]
     tv = sum(v["tau_r_total_variation"] for v in vs.values())
     return (f"| {name} | {'on' if lvtd else 'off'} | {_settle(m, vs['leader']['settling_time_s'])} | "
-            f"{_settle(m, max(v['settling_time_s'] for v in followers))} | "
+            f"{_settle(m, _last(v['settling_time_s'] for v in followers))} | "
             f"{_settle(m, m['formation']['settling_time_s'])} | "
             f"{m['formation']['steady_rms_error_m'] * 100:.1f} | {max(v['steady_max_error_m'] for v in vs.values()) * 100:.1f} | "
             f"{tv:.0f} |")
@@ -134,7 +140,7 @@ def large_formation_table(folder: Path) -> str:
     lines = ["| setting | worst follower steady RMS [m] | last follower settled [s] |", "|---|---|---|"]
     for label, sc in rows:
         m = run_headless(sc).metrics
-        last = max(v["settling_time_s"] for v in followers(m))
+        last = _last(v["settling_time_s"] for v in followers(m))
         lines.append(f"| {label} | {max(v['steady_rms_error_m'] for v in followers(m)):.3f} | {_settle(m, last)} |")
     lines += ["", "| paper case | worst follower steady RMS [cm]: r' fed forward (default) / not |", "|---|---|"]
     for base, _ in CASES:
@@ -188,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
                 write_metrics(result.metrics, run_dir / "metrics.json")
                 results[name, lvtd] = result.metrics
                 print(f"  {name:<26} lvtd={'on ' if lvtd else 'off'} formation settle "
-                      f"{result.metrics['formation']['settling_time_s']:6.1f} s, steady RMS "
+                      f"{_settle(result.metrics, result.metrics['formation']['settling_time_s']):>6} s, steady RMS "
                       f"{result.metrics['formation']['steady_rms_error_m']:.4f} m", file=sys.stderr)
     table = comparison(results)
     if args.sweeps:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import os
+import signal
 import sys
 import time
 import traceback
@@ -13,6 +14,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .parent import exit_with_parent
@@ -44,6 +47,13 @@ class DeclaredParameters:
     def __init__(self, node: Node):
         self.node = node
         self.names: set[str] = {"use_sim_time"}
+        self.floats: set[str] = set()
+        node.add_pre_set_parameters_callback(self._integers_as_floats)
+
+    def _integers_as_floats(self, params: list[Parameter]) -> list[Parameter]:
+        """`k1:=3` for a float parameter means 3.0 (rclpy would refuse the integer)."""
+        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                if p.name in self.floats and p.type_ == Parameter.Type.INTEGER else p for p in params]
 
     def declare(self, name: str, default, description: str, lo=None, hi=None, dynamic=False,
                 read_only=None):
@@ -57,6 +67,11 @@ class DeclaredParameters:
             else:
                 desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
         self.names.add(name)
+        overrides = self.node._parameter_overrides                   # noqa: SLF001 (no public API)
+        if isinstance(default, float):
+            self.floats.add(name)
+            if name in overrides and overrides[name].type_ == Parameter.Type.INTEGER:
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(overrides[name].value))
         try:
             return self.node.declare_parameter(name, default, desc).value
         except Exception as exc:  # rclpy raises several types for a bad override
@@ -104,8 +119,8 @@ def make_executor(kind: str, context=None):
     raise NodeSetupError(f"--executor must be 'single' or 'events', got '{kind}'")
 
 
-def spin_until_done(executor, done: Future, context=None) -> None:
-    """Spin until `done` completes or the context shuts down (SIGINT, SIGTERM).
+def spin_until_done(executor, done: Future, context=None, stop=lambda: False) -> None:
+    """Spin until `done` completes, `stop()` is true or the context shuts down.
 
     Always with a timeout, in a loop: rclpy 7.1.6's EventsExecutor never returns
     from spin() or from spin_until_future_complete() without a timeout (its timers
@@ -113,7 +128,7 @@ def spin_until_done(executor, done: Future, context=None) -> None:
     both executors at full speed.
     """
     ok = (lambda: context.ok()) if context is not None else rclpy.ok
-    while ok() and not done.done():
+    while ok() and not done.done() and not stop():
         executor.spin_until_future_complete(done, timeout_sec=0.25)
 
 
@@ -137,8 +152,8 @@ def pop_flag(argv: list[str], flag: str) -> tuple[bool, list[str]]:
     return True, argv
 
 
-def pop_executor_arg(argv: list[str], default: str = "single") -> tuple[str, list[str]]:
-    """Remove `--executor KIND` from argv."""
+def pop_executor_arg(argv: list[str], default: str = "events") -> tuple[str, list[str]]:
+    """Remove `--executor KIND` from argv (default: the events executor, the fast one)."""
     return pop_option(argv, "--executor", default)
 
 
@@ -173,7 +188,13 @@ def run_node(make_node, argv=None, input_errors: tuple = ()) -> int:
     """
     executor_kind, argv = pop_executor_arg(sys.argv if argv is None else argv)
     exit_with_parent()          # under run_scenario.sh: end with it, even if it is killed
-    rclpy.init(args=argv)
+    # SIGINT and SIGTERM end the spin between callbacks; the nodes are then destroyed and
+    # rclpy shut down in order (rclpy's own handler shuts the context down at once, and a
+    # callback publishing at that moment fails with a traceback)
+    stopped: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stopped.append(signum))
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     nodes, code = [], 0
     try:
         executor = make_executor(executor_kind)
@@ -182,8 +203,8 @@ def run_node(make_node, argv=None, input_errors: tuple = ()) -> int:
         for node in nodes:
             executor.add_node(node)
         node = nodes[0]
-        spin_until_done(executor, getattr(node, "done_future", None) or Future())
-        code = getattr(node, "exit_code", 0)
+        spin_until_done(executor, getattr(node, "done_future", None) or Future(), stop=lambda: bool(stopped))
+        code = 130 if stopped else getattr(node, "exit_code", 0)
     except (NodeSetupError, *input_errors) as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2

@@ -118,8 +118,6 @@ class BagWriter:
         self._piece_counts: dict[str, int] = {}
         self._piece_first: int | None = None
         self._piece_last = 0
-        for t in self.topics.values():
-            self._register(t)
         if self._run_info is not None:
             self._write_run_info(*self._run_info)
 
@@ -135,9 +133,9 @@ class BagWriter:
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict] | None = None) -> None:
         if topic in self.topics:
             return
-        t = _Topic(topic, normalize(type_name), qos_yaml(qos_profiles or [{}]))
-        self.topics[topic] = t
-        self._register(t)
+        # its channel is written with its first message: a topic the run never uses leaves
+        # no empty channel in the bag
+        self.topics[topic] = _Topic(topic, normalize(type_name), qos_yaml(qos_profiles or [{}]))
 
     def add_run_info(self, info: dict, scenario_file: str | None = None) -> None:
         """Metadata record `usv_formation` (JSON values) and the scenario file as an attachment
@@ -163,6 +161,8 @@ class BagWriter:
                 periods = (log_time_ns - self.first_time) // self.max_duration_ns + 1
                 self._piece_end = self.first_time + periods * self.max_duration_ns
         t = self.topics[topic]
+        if topic not in self._channels:
+            self._register(t)
         self._writer.add_message(channel_id=self._channels[topic], log_time=log_time_ns, data=data,
                                  publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
                                  sequence=t.sequence)
@@ -188,7 +188,7 @@ class BagWriter:
             "topics_with_message_count": [
                 {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
                                     "offered_qos_profiles": t.qos, "type_description_hash": ""},
-                 "message_count": self._piece_counts[t.name]} for t in self.topics.values()],
+                 "message_count": self._piece_counts[t.name]} for t in self.topics.values() if t.name in self._channels],
             "compression_format": "", "compression_mode": "",
             "relative_file_paths": [name],
             "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},

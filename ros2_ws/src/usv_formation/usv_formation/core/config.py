@@ -30,6 +30,7 @@ class ControllerSections:
     """parse_scenario's checks of the controller's sections (usv_sim ControllerSections)."""
 
     def gains(self, rg: Reader, defaults: dict) -> dict[str, float]:
+        rg.expect(GAIN_FIELDS)
         out = {name: rg.number(name, defaults.get(name, ...), lo=0.0, lo_strict=meta["positive"], hi=GAIN_MAX)
                for name, meta in GAIN_FIELDS.items()}
         rg.done()

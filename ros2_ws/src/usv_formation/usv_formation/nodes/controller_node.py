@@ -58,9 +58,9 @@ class ControllerNode(Node):
                                  f"{self.scenario.source}, not a {self.role}")
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
         self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
-        for g, meta in GAIN_FIELDS.items():
-            p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{meta['unit']}] (Tables 2/4); settable at run time",
-                      0.0, GAIN_MAX, dynamic=True)
+        self.start_gains = {g: p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{meta['unit']}] (Tables 2/4); "
+                                         "settable at run time", 0.0, GAIN_MAX, dynamic=True)
+                            for g, meta in GAIN_FIELDS.items()}
         self.clock = msg.StepClock(self.scenario.control_period)
 
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
@@ -82,6 +82,17 @@ class ControllerNode(Node):
 
     def reset(self) -> None:
         self.controller.reset()
+
+    def take_start_gains(self) -> None:
+        """Gains given at start (`-p k1:=3`) over the scenario's, checked as at run time."""
+        changed = {g: v for g, v in self.start_gains.items() if v != self.vessel.gains[g]}
+        for g, v in changed.items():
+            why = check_gain(g, v)
+            if why:
+                raise NodeSetupError(f"{self.get_name()}: parameter '{g}': {why}")
+        if changed:
+            self.controller.set_gains(**changed)
+            self.get_logger().info("gains from parameters: " + ", ".join(f"{k}={v:g}" for k, v in changed.items()))
 
     # --- shared mechanics ----------------------------------------------------------
     def mode(self) -> str:

@@ -79,13 +79,14 @@ class FollowerNode(ControllerNode):
             "leader_timeout_s", 1.0, "real time: a leader state older than this is stale (wall s)", 0.001, 3600.0)
         self.params.check_overrides()
         self.core = FollowerControl(self.scenario, self.vessel, self.lvtd)
+        self.take_start_gains()
         if subscribe_leader:
             subscribe_leader_state(self, topic, self.clock, self.take_leader)
         self.pairs = StepPairs()                  # lock-step: own odometry and the leader's state
         self.watch = LeaderWatch(self.get_logger(), self.leader_timeout)   # real time
         self.get_logger().info(f"follower '{self.vessel.name}' of '{leader}', offset "
                                f"({self.vessel.offset[0]:.3f}, {self.vessel.offset[1]:.3f}) m, "
-                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}")
+                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}; waiting for odom and {topic}")
 
     @property
     def controller(self):

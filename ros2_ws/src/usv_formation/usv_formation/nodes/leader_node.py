@@ -25,10 +25,11 @@ class LeaderNode(ControllerNode):
         super().__init__("leader", **kwargs)
         self.params.check_overrides()
         self.core = LeaderControl(self.scenario, self.lvtd)
+        self.take_start_gains()
         self.state_pub = self.create_publisher(MultiDOFJointTrajectory, "formation_state", PUBLISH_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, "leader_pose", PUBLISH_QOS)
         self.get_logger().info(f"leader '{self.vessel.name}' on {self.scenario.reference['type']} path, "
-                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}")
+                               f"LVTD {'on' if self.lvtd else 'off'}, {self.mode()}; waiting for odom")
 
     @property
     def controller(self):

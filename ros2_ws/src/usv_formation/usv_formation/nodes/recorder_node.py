@@ -144,6 +144,9 @@ class RecorderNode(Node):
                           "simulation time each (0: one file)", 0.0, 1e9)
         self.drain_timeout = p.declare("drain_timeout_s", 5.0, "after /simulator/done, wait at most this "
                                        "long for the last messages (wall s)", 0.0, 600.0)
+        command = p.declare("command", "", "the command that made the run (kept in the bag's run info)")
+        self.lockstep = p.declare("lockstep", True, "the run is lock-step: every per-step topic ends with one "
+                                  "message per step (false: real time, where the last may be in flight)")
         self.stuck_after = p.declare("stuck_after_s", 2.0, "a per-step topic that is behind and brings nothing "
                                      "for this long (wall s) no longer holds the simulator", 0.1, 3600.0)
         if not path or not out:
@@ -162,7 +165,8 @@ class RecorderNode(Node):
         # what the analyzer needs to recompute metrics.json, and the scenario file itself
         s = self.scenario
         self.writer.add_run_info({"scenario": s.name, "lvtd": self.lvtd, "control_period_s": s.control_period,
-                                  "band_m": s.band_m, "vessels": [[v.name, v.role] for v in s.vessels]},
+                                  "band_m": s.band_m, "vessels": [[v.name, v.role] for v in s.vessels],
+                                  "steps": s.steps, "command": command},
                                  scenario_file=path)
         self.sim_now = 0
         self._last: dict[str, bytes] = {}
@@ -286,7 +290,11 @@ class RecorderNode(Node):
                 self.ready = True
                 self.ready_pub.publish(Bool(data=True))
                 self.get_logger().info("all topics matched: ready")
-        if self.done_steps is not None:
+        if self.done_steps is not None and not self.lockstep:
+            # real time: no count to wait for; the last messages in flight, then done, quietly
+            if now - self.last_msg_wall > 0.2 or now - self.done_wall > 1.0:
+                self.finish()
+        elif self.done_steps is not None:
             have = min(self.writer.topics[t].count for t in self.per_step)
             if have >= self.done_steps or now - self.done_wall > self.drain_timeout:
                 if have < self.done_steps:

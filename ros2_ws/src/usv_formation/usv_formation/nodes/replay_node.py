@@ -3,7 +3,10 @@
 Messages go out serialized, as recorded (no decoding), in log-time order, paced on
 the wall clock at `rate` x the recorded (simulation) time; /clock follows the log
 time.  Topics are published with the QoS recorded in the bag (reliability,
-durability, depth).  Exits 0 at the end of the bag.
+durability, depth).  Playback starts `delay_s` after start-up, and not before
+`wait_for_subscribers` subscriptions match `wait_for_topic` (so that a subscriber
+started first loses nothing; `ros2 bag play --delay`, `--wait-for-all-acked`).
+Exits 0 at the end of the bag.
 """
 from __future__ import annotations
 
@@ -43,6 +46,10 @@ class ReplayNode(Node):
         path = p.declare("bag", "", "the .mcap file to play (required)")
         self.rate = p.declare("rate", 1.0, "playback speed relative to the recorded time", 0.001, 10000.0)
         self.publish_clock = p.declare("clock", True, "publish /clock from the log time")
+        self.delay = p.declare("delay_s", 0.5, "wall seconds to wait before playing", 0.0, 3600.0)
+        self.wait_topic = p.declare("wait_for_topic", "", "play once this topic has `wait_for_subscribers` "
+                                    "matched subscriptions ('' = any recorded topic)")
+        self.wait_n = p.declare("wait_for_subscribers", 0, "subscriptions to wait for (0 = do not wait)", 0, 10000)
         p.check_overrides()
         if not path:
             raise NodeSetupError("replay: parameter 'bag' is required")
@@ -63,15 +70,33 @@ class ReplayNode(Node):
             streams.append([(t, topic, d) for t, d in bag.messages[topic]])
         self.queue = list(heapq.merge(*streams, key=lambda e: e[0]))
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if self.publish_clock else None
+        if self.wait_n and self.wait_topic and self.wait_topic not in self.pubs:
+            raise NodeSetupError(f"replay: wait_for_topic '{self.wait_topic}' is not a topic of {path} "
+                                 f"(topics: {', '.join(sorted(self.pubs))})")
         self.i = 0
         self.t0_log = self.queue[0][0] if self.queue else 0
-        self.t0_wall = time.monotonic() + 0.5       # give subscribers a moment to connect
+        self.t0_wall = None                         # set when playback starts
+        self.start_at = time.monotonic() + self.delay
         self.done_future = Future()
         self.exit_code = 0
         self.create_timer(0.002, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"playing {len(self.queue)} messages on {len(self.pubs)} topics at x{self.rate:g}")
+        wait = (f", once {self.wait_n} subscriber(s) match {self.wait_topic or 'a recorded topic'}"
+                if self.wait_n else "")
+        self.get_logger().info(f"playing {len(self.queue)} messages on {len(self.pubs)} topics at x{self.rate:g} "
+                               f"in {self.delay:g} s{wait}")
+
+    def _matched(self) -> bool:
+        if not self.wait_n:
+            return True
+        pubs = [self.pubs[self.wait_topic]] if self.wait_topic else list(self.pubs.values())
+        return any(pub.get_subscription_count() >= self.wait_n for pub in pubs)
 
     def _tick(self) -> None:
+        if self.t0_wall is None:
+            if time.monotonic() < self.start_at or not self._matched():
+                return
+            self.t0_wall = time.monotonic()
+            self.get_logger().info("playing")
         now_log = self.t0_log + (time.monotonic() - self.t0_wall) * self.rate * 1e9
         last = None
         while self.i < len(self.queue) and self.queue[self.i][0] <= now_log:

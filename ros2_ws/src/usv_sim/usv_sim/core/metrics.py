@@ -2,8 +2,12 @@
 
 Position error: for the leader, distance to its reference point; for a follower,
 distance to its desired point, eq. (6)-(7).  Per vessel:
-  settling_time_s     last sample time at which the error exceeded band_m (0 if never)
-  steady_rms_error_m  RMS error over the last `window_s` (50 s) of the run
+  settled             False if the error was still above band_m at the last sample
+  settling_time_s     last sample time at which the error exceeded band_m (0 if never;
+                      None if it never settled)
+  steady_rms_error_m  RMS error over the steady window: the last `window_s` (50 s) of the
+                      run, or its second half if the run is shorter than twice that
+                      (`steady_window_s` in the result)
   steady_max_error_m  max error over that window
   final_error_m       error at the last sample
   max_abs_tau_u / max_abs_tau_r     [N] / [N m]
@@ -33,6 +37,7 @@ class MetricsAccumulator:
         self.dt, self.band_m = float(dt), float(band_m)
         # samples k with k h >= t_last - window_s (+1e-9) form the window
         self.window = int(math.floor((window_s - 1e-9) / self.dt)) + 1
+        self.window_len_s = float(window_s)
         self._ring = np.zeros((self.window, n))
         self.count = 0
         self.last_above = np.full(n, -1, dtype=np.int64)
@@ -57,9 +62,13 @@ class MetricsAccumulator:
             self.missed += np.asarray(missed, bool)
         self.count += 1
 
+    def window_s(self) -> float:
+        """The steady window [s]: the last window_s of the run, at most its second half."""
+        return min(self.window_len_s, 0.5 * self.count * self.dt)
+
     def steady(self) -> np.ndarray:
         """The window's samples (oldest first), shape (m, n)."""
-        m = min(self.count, self.window)
+        m = min(self.count, self.window, int(math.floor((self.window_s() - 1e-9) / self.dt)) + 1)
         start = (self.count - m) % self.window
         idx = (start + np.arange(m)) % self.window
         return self._ring[idx]
@@ -71,9 +80,12 @@ class MetricsAccumulator:
         vessels = {}
         for i, (name, role) in enumerate(zip(self.names, self.roles)):
             w = steady[:, i][np.isfinite(steady[:, i])]   # NaN: no desired point known (vessel never answered)
+            settled = bool(self.last_above[i] < self.count - 1)       # within the band at the last sample
             vessels[name] = {
                 "role": role,
-                "settling_time_s": float(self.last_above[i] * self.dt) if self.last_above[i] >= 0 else 0.0,
+                "settled": settled,
+                "settling_time_s": (float(self.last_above[i] * self.dt) if self.last_above[i] >= 0 else 0.0)
+                if settled else None,
                 "steady_rms_error_m": float(np.sqrt(np.mean(w ** 2))) if len(w) else None,
                 "steady_max_error_m": float(np.max(w)) if len(w) else None,
                 "final_error_m": float(self.final[i]) if np.isfinite(self.final[i]) else None,
@@ -81,7 +93,7 @@ class MetricsAccumulator:
                 "max_abs_tau_r": float(self.max_tau[i, 1]),
                 "tau_r_total_variation": float(self.tv_r[i]),
             }
-        out = _run_metrics(scenario_name, lvtd, self.count * self.dt, self.dt, self.band_m, vessels,
+        out = _run_metrics(scenario_name, lvtd, self.count * self.dt, self.dt, self.band_m, self.window_s(), vessels,
                            {name: int(m) for name, m in zip(self.names, self.missed)})
         if extra:
             out.update(extra)
@@ -95,20 +107,22 @@ class MetricsAccumulator:
         out = []
         for r in range(runs):
             names = self.names[r * V:(r + 1) * V]
-            out.append(_run_metrics(scenario_name, lvtd, m["duration_s"], self.dt, self.band_m,
+            out.append(_run_metrics(scenario_name, lvtd, m["duration_s"], self.dt, self.band_m, m["steady_window_s"],
                                     {nm.split(":", 1)[1]: m["vessels"][nm] for nm in names},
                                     {nm.split(":", 1)[1]: m["missed_steps"][nm] for nm in names}))
         return out
 
 
-def _run_metrics(scenario_name, lvtd, duration_s, dt, band_m, vessels: dict, missed: dict) -> dict:
+def _run_metrics(scenario_name, lvtd, duration_s, dt, band_m, window_s, vessels: dict, missed: dict) -> dict:
     """One run's metrics.json from its vessels' metrics and missed steps."""
+    settled = all(v["settled"] for v in vessels.values())
     return {
         "scenario": scenario_name, "lvtd": bool(lvtd), "duration_s": float(duration_s),
-        "control_period_s": dt, "band_m": band_m,
+        "control_period_s": dt, "band_m": band_m, "steady_window_s": float(window_s),
         "vessels": vessels,
         "formation": {
-            "settling_time_s": max(v["settling_time_s"] for v in vessels.values()),
+            "settled": settled,
+            "settling_time_s": max(v["settling_time_s"] for v in vessels.values()) if settled else None,
             "steady_rms_error_m": max((v["steady_rms_error_m"] for v in vessels.values()
                                        if v["steady_rms_error_m"] is not None), default=None),
         },
@@ -137,12 +151,22 @@ def summary_table(metrics: dict) -> str:
     def num(x, fmt):
         return "n/a" if x is None else format(x, fmt)
 
+    def settle(v):
+        return "never" if v["settling_time_s"] is None else format(v["settling_time_s"], ".2f")
+
     for name, v in metrics["vessels"].items():
-        rows.append(f"{name:<14}{v['role']:<10}{v['settling_time_s']:>11.2f}{num(v['steady_rms_error_m'], '.4f'):>10}"
+        rows.append(f"{name:<14}{v['role']:<10}{settle(v):>11}{num(v['steady_rms_error_m'], '.4f'):>10}"
                     f"{num(v['steady_max_error_m'], '.4f'):>10}{num(v['final_error_m'], '.4f'):>10}"
                     f"{v['max_abs_tau_u']:>12.2f}{v['max_abs_tau_r']:>13.2f}{v['tau_r_total_variation']:>11.1f}")
     f = metrics["formation"]
-    rows.append(f"{'formation':<24}{f['settling_time_s']:>11.2f}{num(f['steady_rms_error_m'], '.4f'):>10}")
+    rows.append(f"{'formation':<24}{settle(f):>11}{num(f['steady_rms_error_m'], '.4f'):>10}")
+    window = metrics.get("steady_window_s")
+    late = [n for n, v in metrics["vessels"].items()
+            if window is not None and (v["settling_time_s"] is None
+                                       or v["settling_time_s"] > metrics["duration_s"] - window)]
+    if late:
+        rows.append(f"note: the steady window (the last {window:g} s) starts before {', '.join(late)} settled: "
+                    "their steady values hold part of the transient")
     missed = {k: v for k, v in metrics.get("missed_steps", {}).items() if v}
     if missed:
         rows.append("DEGRADED: missed steps (zero thrust applied): "

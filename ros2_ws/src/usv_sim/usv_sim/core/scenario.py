@@ -115,6 +115,7 @@ def _disturbance(rd: Reader) -> DisturbanceSpec:
 
 
 def _model(rm: Reader) -> VesselParams:
+    rm.expect(PARAM_NAMES)
     default = VesselParams()
     values = {}
     for name in PARAM_NAMES:
@@ -184,6 +185,7 @@ class _Unchecked:
 
 
 def _limits(rl: Reader, defaults: dict[str, float]) -> ActuatorLimits:
+    rl.expect(LIMIT_NAMES)
     values = [rl.number(n, defaults.get(n, ...), lo=0.0, lo_strict=True, hi=1e7) for n in LIMIT_NAMES]
     rl.done()
     return ActuatorLimits(*values)
@@ -281,6 +283,7 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
         if vname in names:
             rv.fail(rv.here("name"), f"duplicate vessel name '{vname}'")
         names.add(vname)
+        rv.label = f" (vessel '{vname}')"            # after its index in every message below
         role = rv.string("role", choices=("leader", "follower"))
         if (i == 0) != (role == "leader"):
             rv.fail(rv.here("role"), "the first vessel must be the leader, and only the first")
@@ -292,6 +295,8 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
         vdist = _disturbance(rv.child("disturbance")) if rv.has("disturbance") else disturbance
         offset = None
         if role == "follower":
+            if not rv.has("offset"):
+                rv.fail(rv.here("offset"), "missing (a follower's slot: {L, theta} or {L_x, L_y})")
             offset = _offset(rv.child("offset"))
         elif rv.has("offset"):
             rv.fail(rv.here("offset"), "only followers have a formation offset")
@@ -317,11 +322,20 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
 
 
 def _merge(base: Any, over: Any) -> Any:
-    """Deep merge of mappings; anything else in `over` replaces the base value."""
+    """`over` merged onto `base`: mappings key by key, anything else replaced whole.
+
+    A mapping whose `type` differs from the base's (a lemniscate over a line reference)
+    replaces the base's mapping whole, so that no field of the other kind is left over;
+    a key set to null (`velocity: null`) removes the base's key."""
     if isinstance(base, dict) and isinstance(over, dict):
+        if "type" in over and over["type"] != base.get("type"):
+            return {k: v for k, v in over.items() if v is not None}
         out = dict(base)
         for k, v in over.items():
-            out[k] = _merge(base[k], v) if k in base else v
+            if v is None:
+                out.pop(k, None)
+            else:
+                out[k] = _merge(base[k], v) if k in base else v
         return out
     return over
 
@@ -329,8 +343,7 @@ def _merge(base: Any, over: Any) -> Any:
 def read_scenario_data(path: str | Path, _seen: tuple[str, ...] = ()) -> Any:
     """YAML data of a scenario file, with `base: other.yaml` resolved (path relative to the file).
 
-    The file's own keys are merged over its base's: mappings key by key, lists and
-    values replaced whole.
+    The file's own keys are merged over its base's (_merge).
     """
     path = Path(path)
     data = read_yaml(path)

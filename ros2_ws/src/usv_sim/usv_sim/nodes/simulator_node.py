@@ -236,6 +236,11 @@ class SimulatorNode(Node):
             ready = self._ready()
             if ready.all() or now - self._t0_wall >= self.startup_timeout:
                 self._start(ready)
+            elif now - self._last_progress >= 5.0:      # say what it waits for, every 5 s
+                self._last_progress = now
+                self.get_logger().info("waiting for the controllers of " + ", ".join(np.array(self.names)[~ready])
+                                       + f" (their odom subscription and cmd_wrench publisher; at most "
+                                       f"{self.startup_timeout:g} s)")
             return
         if self.phase != "running":
             return
