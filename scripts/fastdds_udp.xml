@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Fast DDS profile for run_scenario.sh --transport udp: every message over UDP on
+<!-- Fast DDS profile for run_scenario.sh with USV_TRANSPORT=udp: every message over UDP on
      127.0.0.1, no shared memory (no /dev/shm ports), so no run can meet the start-up hang
      in Fast DDS's shared-memory port recovery (eProsima/Fast-DDS#6485, docs/reliability.md).
      With it the script sets ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, so that rmw_fastrtps

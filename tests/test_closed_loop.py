@@ -7,10 +7,12 @@ loosened to pass.  Measured (200 s, 0.01 s period, seed 0):
   straight_triangle settle: 17.9 / 18.6 / 15.6 s;                   steady RMS 0.0076 / 0.0244 / 0.0188 m
   with and without LVTD these agree to < 1 mm and < 0.2 s (no noise).
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
-from usv_formation.core.runner import run_headless
+from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.scenario import load_scenario
 
 MEASURED = {
@@ -108,6 +110,41 @@ def test_a_short_run_scores_its_second_half_and_says_never_for_a_vessel_still_ou
     a, b = m["vessels"]["a"], m["vessels"]["b"]
     assert a["settled"] and a["settling_time_s"] == 9.5 and a["steady_rms_error_m"] == pytest.approx(0.05)
     assert not b["settled"] and b["settling_time_s"] is None
-    assert m["formation"] == {"settled": False, "settling_time_s": None, "steady_rms_error_m": b["steady_rms_error_m"]}
+    assert m["formation"] == {"settled": False, "settling_time_s": None, "steady_rms_error_m": b["steady_rms_error_m"],
+                              "steady_max_error_m": b["steady_max_error_m"]}
     table = summary_table(m)
     assert "never" in table and "note: the steady window (the last 20 s) starts before b settled" in table
+
+
+@pytest.mark.parametrize("case", ["circle_parallel", "straight_triangle"])
+def test_without_noise_the_formation_error_is_the_tracking_error(repo, case):
+    """With exact feedback a follower's desired point is its slot from the leader's true
+    pose (up to the heading's trip through a quaternion), so both errors agree."""
+    m = run_headless(load_scenario(repo / "scenarios" / f"{case}.yaml")).metrics
+    for name, v in m["vessels"].items():
+        for key in ("settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m"):
+            assert v[f"formation_{key}"] == pytest.approx(v[key], abs=1e-9), (name, key)
+        assert v["formation_settled"] == v["settled"]
+
+
+def test_with_noise_the_formation_error_scores_the_true_slot(repo):
+    """With sensor noise a follower aims at a point that jitters with the leader's measured
+    heading; the formation error scores it against the slot of the leader's true pose, and
+    the `formation` summary is the worst vessel by that error."""
+    from usv_sim.core.metrics import formation_errors
+    s = load_scenario(repo / "scenarios" / "straight_triangle_noise.yaml")
+    r = run_headless(dataclasses.replace(s, duration=30.0))
+    m = r.metrics
+    f2 = m["vessels"]["follower_2"]
+    assert f2["formation_steady_rms_error_m"] != pytest.approx(f2["steady_rms_error_m"], rel=1e-3)
+    assert m["formation"]["steady_rms_error_m"] == max(v["formation_steady_rms_error_m"] for v in m["vessels"].values())
+    # by hand at the last step: eq. (6) with the leader's true pose
+    x = np.stack([r.series[-1, i, :6] for i in range(3)])
+    L = np.array(s.offsets)
+    c, sn = np.cos(x[0, 2]), np.sin(x[0, 2])
+    slot = x[0, :2] + [L[2, 0] * c - L[2, 1] * sn, L[2, 0] * sn + L[2, 1] * c]
+    want = np.hypot(*(x[2, :2] - slot))
+    ref = r.series[-1, 0, [SERIES.index("x_d"), SERIES.index("y_d")]]
+    got = formation_errors(x, L, ref)
+    assert got[2] == pytest.approx(want, rel=1e-12) and f2["formation_final_error_m"] == pytest.approx(want, rel=1e-12)
+    assert got[0] == pytest.approx(np.hypot(*(x[0, :2] - ref)), rel=1e-12)

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-KEYS = {"settled", "settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m",
-        "max_abs_tau_u", "max_abs_tau_r", "tau_r_total_variation", "role"}
+ERRORS = {"settled", "settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m"}
+KEYS = ERRORS | {f"formation_{k}" for k in ERRORS} | {"max_abs_tau_u", "max_abs_tau_r", "tau_r_total_variation", "role"}
 
 
 def _run(repo, *args):
@@ -27,9 +27,9 @@ def test_simulate_writes_metrics_and_timeseries(repo, tmp_path):
     assert set(m["vessels"]) == {"leader", "follower_1", "follower_2"}
     for v in m["vessels"].values():
         assert set(v) == KEYS
-    assert m["formation"]["settled"] == all(v["settled"] for v in m["vessels"].values())
+    assert m["formation"]["settled"] == all(v["formation_settled"] for v in m["vessels"].values())
     if m["formation"]["settled"]:
-        assert m["formation"]["settling_time_s"] == max(v["settling_time_s"] for v in m["vessels"].values())
+        assert m["formation"]["settling_time_s"] == max(v["formation_settling_time_s"] for v in m["vessels"].values())
     header = (tmp_path / "out" / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "follower_2.d_hat_r" in header and "leader.x_d" in header
     assert len((tmp_path / "out" / "timeseries.csv").read_text().splitlines()) == 2001

@@ -68,3 +68,10 @@ def test_domains_are_taken_in_turn_and_held(tmp_path):
     lock1.close()
     assert take_domain(tmp_path)[0] == 3             # turns, not the first free one
     assert Options().record
+
+
+def test_a_node_started_by_hand_takes_the_fast_executor():
+    """The events executor by default (the launcher's default too), not the single-threaded one."""
+    from usv_transport.node import pop_executor_arg
+    assert pop_executor_arg(["follower", "--ros-args"]) == ("events", ["follower", "--ros-args"])
+    assert pop_executor_arg(["follower", "--executor", "single"])[0] == "single"

@@ -25,6 +25,17 @@ def test_generated_formations_load_and_keep_vessels_apart(tmp_path, line_path, s
     assert slot("v", 1, 3.0) == (-3.0, 3.0) and slot("v", 2, 3.0) == (-3.0, -3.0)
 
 
+def test_generate_sets_duration_and_name(tmp_path, capsys, line_path):
+    from usv_formation.generate import main
+    out = tmp_path / "g.yaml"
+    assert main(["--followers", "3", "--base", str(line_path), "--duration", "40", "--name", "three",
+                 "--out", str(out)]) == 0
+    s = load_scenario(out)
+    assert (s.duration, s.name, len(s.followers)) == (40.0, "three", 3)
+    assert main(["--followers", "3", "--base", str(line_path), "--duration", "-1"]) == 2
+    assert "duration: must be > 0" in capsys.readouterr().err
+
+
 def test_line_abreast_of_five_converges(tmp_path, line_path):
     """Measured: 5 followers abreast, 3 m apart, on case 2's line settle in 18.2 s, steady RMS 0.8 cm."""
     s = parse_scenario(generate(line_path, 5, "line", 3.0), "generated")
@@ -66,6 +77,12 @@ def test_montecarlo_cli(repo, tmp_path, line_path):
     rows = (tmp_path / "mc" / "runs.csv").read_text().splitlines()
     assert len(rows) == 7
     assert (tmp_path / "mc" / "histograms.png").stat().st_size > 5000
+    # what each run draws and what "converged" means are on the terminal, and in the summary
+    assert "each run: plant masses and damping x (1 + U(-0.2, 0.2)), initial positions + U(-1, 1) m" in r.stderr
+    assert "converged: every vessel's steady RMS error finite and below the 0.2 m band" in r.stdout
+    assert summary["convergence_rule"].startswith("every vessel's steady RMS") and summary["steady_window_s"] == 12.5
+    median = summary["settling_time_s"]["median"]
+    assert median is None or f"settling median {median:.2f} s," in r.stdout
     w = summary["worst_seeds"][0]
     replay = load_scenario(tmp_path / "mc" / "worst" / f"seed_{w}.yaml")
     assert replay.seed == w and replay.plant_error == {"mass": 0.2, "damping": 0.2} and replay.random_phases

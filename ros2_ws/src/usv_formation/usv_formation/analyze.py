@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_sim.core.metrics import MetricsAccumulator, summary_table, write_metrics
+from usv_sim.core.metrics import MetricsAccumulator, formation_errors, summary_table, write_metrics
 from usv_transport.messages import TRUTH_TOPIC, truth_of
 
 from .bag.reader import BagContents, BagError, read_bag
@@ -104,21 +104,33 @@ def load_run(path) -> Run:
                virtual)
 
 
-def position_error(run: Run) -> np.ndarray:
-    """(K, n): distance to the desired point, holding the last one where a step has none."""
+def held_desired(run: Run) -> np.ndarray:
+    """(K, n, 2): the desired points, holding the last one where a step has none (as the
+    simulator does)."""
     desired = run.desired.copy()
     for k in range(1, len(desired)):
         gap = np.isnan(desired[k, :, 0])
         desired[k, gap] = desired[k - 1, gap]
+    return desired
+
+
+def position_error(run: Run) -> np.ndarray:
+    """(K, n): distance to the desired point, holding the last one where a step has none."""
+    desired = held_desired(run)
     return np.hypot(run.state[:, :, 0] - desired[:, :, 0], run.state[:, :, 1] - desired[:, :, 1])
 
 
 def metrics_of(run: Run) -> dict:
+    """metrics.json of the run, as the live simulator computed it.  A bag without the
+    slots in its run info (recorded before they were kept) scores the formation error as
+    the tracking error."""
     acc = MetricsAccumulator(run.names, [v[1] for v in run.info["vessels"]], run.info["control_period_s"],
                              run.info["band_m"])
     err = position_error(run)
+    offsets = run.info.get("offsets")
+    form = formation_errors(run.state, np.array(offsets), held_desired(run)[:, 0]) if offsets else err
     for k in range(len(run.t)):
-        acc.add(err[k], run.tau[k], run.missed[k])
+        acc.add(err[k], run.tau[k], run.missed[k], formation_err=form[k])
     return acc.result(run.info["scenario"], run.info["lvtd"])
 
 

@@ -41,16 +41,16 @@ def _row(name, lvtd, m):
     vs = m["vessels"]
     followers = [v for v in vs.values() if v["role"] == "follower"]
     tv = sum(v["tau_r_total_variation"] for v in vs.values())
-    return (f"| {name} | {'on' if lvtd else 'off'} | {_settle(m, vs['leader']['settling_time_s'])} | "
-            f"{_settle(m, _last(v['settling_time_s'] for v in followers))} | "
+    return (f"| {name} | {'on' if lvtd else 'off'} | {_settle(m, vs['leader']['formation_settling_time_s'])} | "
+            f"{_settle(m, _last(v['formation_settling_time_s'] for v in followers))} | "
             f"{_settle(m, m['formation']['settling_time_s'])} | "
-            f"{m['formation']['steady_rms_error_m'] * 100:.1f} | {max(v['steady_max_error_m'] for v in vs.values()) * 100:.1f} | "
+            f"{m['formation']['steady_rms_error_m'] * 100:.1f} | {m['formation']['steady_max_error_m'] * 100:.1f} | "
             f"{tv:.0f} |")
 
 
 def comparison(results: dict) -> str:
     lines = ["| scenario | LVTD | leader settle [s] | followers settle [s] | formation settle [s] | "
-             "formation steady RMS [cm] | steady max [cm] | sum TV(tau_r) [N m] |",
+             "formation steady RMS [cm] | formation steady max [cm] | sum TV(tau_r) [N m] |",
              "|---|---|---|---|---|---|---|---|"]
     for (name, lvtd), m in results.items():
         lines.append(_row(name, lvtd, m))
@@ -140,8 +140,8 @@ def large_formation_table(folder: Path) -> str:
     lines = ["| setting | worst follower steady RMS [m] | last follower settled [s] |", "|---|---|---|"]
     for label, sc in rows:
         m = run_headless(sc).metrics
-        last = _last(v["settling_time_s"] for v in followers(m))
-        lines.append(f"| {label} | {max(v['steady_rms_error_m'] for v in followers(m)):.3f} | {_settle(m, last)} |")
+        last = _last(v["formation_settling_time_s"] for v in followers(m))
+        lines.append(f"| {label} | {max(v['formation_steady_rms_error_m'] for v in followers(m)):.3f} | {_settle(m, last)} |")
     lines += ["", "| paper case | worst follower steady RMS [cm]: r' fed forward (default) / not |", "|---|---|"]
     for base, _ in CASES:
         sc = load_scenario(folder / f"{base}.yaml")
@@ -149,7 +149,7 @@ def large_formation_table(folder: Path) -> str:
         for ff in (True, False):
             m = run_headless(dataclasses.replace(sc, controller={**sc.controller,
                                                                  "leader_yaw_accel_feedforward": ff})).metrics
-            cells.append(max(v["steady_rms_error_m"] for v in followers(m)))
+            cells.append(max(v["formation_steady_rms_error_m"] for v in followers(m)))
         lines.append(f"| {base} | {cells[0] * 100:.1f} / {cells[1] * 100:.1f} |")
     return "\n".join(lines) + "\n"
 

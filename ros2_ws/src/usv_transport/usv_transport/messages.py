@@ -47,6 +47,16 @@ TRUTH_TOPIC = "/simulator/truth"
 TRUTH_FIELDS = STATE_COLUMNS + ("d_u", "d_v", "d_r", "tau_u", "tau_r")
 
 
+def fleet_members_of(data, n_vessels: int) -> list[int]:
+    """The vessel indices a fleet node announced on /fleet/members; ValueError if one is
+    not a vessel of the scenario."""
+    idx = [int(i) for i in data]
+    bad = [i for i in idx if not 0 <= i < n_vessels]
+    if bad:
+        raise ValueError(f"vessel indices {bad} not in 0..{n_vessels - 1}")
+    return idx
+
+
 class StepClock:
     """Step index <-> stamp, with h in integer nanoseconds."""
 

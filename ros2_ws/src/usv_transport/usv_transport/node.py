@@ -22,8 +22,8 @@ from .parent import exit_with_parent
 
 
 def sched_policy() -> str:
-    """This process's scheduling policy, e.g. "SCHED_OTHER" or "SCHED_FIFO 10" (run_scenario.sh
-    --rt-priority 10)."""
+    """This process's scheduling policy, e.g. "SCHED_OTHER" or "SCHED_FIFO 10" (the launcher's
+    USV_RT_PRIORITY=10)."""
     policy = os.sched_getscheduler(0)
     names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR",
              os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}
@@ -96,6 +96,19 @@ def subscribe_decoded(node: Node, msg_type, topic: str, decode, callback, qos):
             return
         callback(fields)
     return node.create_subscription(msg_type, topic, on_data, qos, raw=True)
+
+
+def new_extra_publishers(node: Node, topics: dict[str, str], seen: dict[str, int]) -> list:
+    """[(key, publishers, their node names)] for each topic of `topics` (key -> topic) that
+    has more than one publisher, and more than `seen` holds for it (then updated)."""
+    out = []
+    for key, topic in topics.items():
+        count = node.count_publishers(topic)
+        if count > 1 and count > seen.get(key, 1):
+            seen[key] = count
+            out.append((key, count, [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                     for i in node.get_publishers_info_by_topic(topic)]))
+    return out
 
 
 def wait_for_acks(publishers, seconds: float) -> bool:

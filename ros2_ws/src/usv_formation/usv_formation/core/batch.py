@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 
 from usv_sim.core.disturbance import FleetDisturbance
-from usv_sim.core.metrics import MetricsAccumulator
+from usv_sim.core.metrics import MetricsAccumulator, formation_errors
 from usv_sim.core.plant import FleetPlant
 from usv_sim.core.scenario import Scenario
 from usv_sim.core.world import plant_parts
@@ -37,6 +37,7 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
                        dt=scenario.control_period, substeps=scenario.plant_substeps,
                        noise=scenario.noise, noise_seed=[p[3] for p in parts])
     formation = Formation(scenario, use_lvtd, ARRAY_MATH)
+    offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator(names, [v.role for _ in range(R) for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
     for k in range(scenario.steps):
@@ -44,7 +45,8 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
         x = plant.x.reshape(R, V, 6)
         out = formation.step(k, measured)
         err = np.hypot(x[:, :, 0] - out.desired[:, :, 0], x[:, :, 1] - out.desired[:, :, 1])
-        acc.add(err.reshape(-1), plant.step(out.tau.reshape(R * V, 2)))
+        form = formation_errors(x, offsets, out.desired[:, 0])
+        acc.add(err.reshape(-1), plant.step(out.tau.reshape(R * V, 2)), formation_err=form.reshape(-1))
     runs = acc.result_per_run(scenario.name, use_lvtd, R)
     for m, seed in zip(runs, seeds):
         m["seed"] = int(seed)

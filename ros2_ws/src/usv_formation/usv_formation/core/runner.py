@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_sim.core.metrics import MetricsAccumulator
+from usv_sim.core.metrics import MetricsAccumulator, formation_errors
 from usv_sim.core.model import STATE_NAMES
 from usv_sim.core.scenario import Scenario
 from usv_sim.core.world import build_plant
@@ -44,6 +44,7 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
     n, K = plant.n, scenario.steps if steps is None else steps
     log = np.zeros((K, n, len(SERIES)))
     col = {c: SERIES.index(c) for c in ("x_d", "tau_u", "d_hat_u", "d_u", "err")}
+    offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
     for k in range(K):
@@ -56,7 +57,8 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
         row[:, col["d_hat_u"]:col["d_hat_u"] + 3] = [c.d_hat for c in formation.controllers]
         row[:, col["tau_u"]:col["tau_u"] + 2] = plant.step(out.tau)
         row[:, col["err"]] = np.hypot(row[:, 0] - out.desired[:, 0], row[:, 1] - out.desired[:, 1])
-        acc.add(row[:, col["err"]], row[:, col["tau_u"]:col["tau_u"] + 2])
+        acc.add(row[:, col["err"]], row[:, col["tau_u"]:col["tau_u"] + 2],
+                formation_err=formation_errors(row[:, :6], offsets, out.desired[0]))
     return RunResult(scenario, use_lvtd, np.arange(K) * scenario.control_period, log,
                      acc.result(scenario.name, use_lvtd))
 

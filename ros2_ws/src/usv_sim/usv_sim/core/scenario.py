@@ -72,6 +72,11 @@ class Scenario:
         return int(round(self.duration / self.control_period))
 
     @property
+    def offsets(self) -> list[tuple[float, float]]:
+        """Every vessel's slot (L_x, L_y) in the leader's frame [m], the leader's (0, 0)."""
+        return [v.offset or (0.0, 0.0) for v in self.vessels]
+
+    @property
     def leader(self) -> VesselSpec:
         return self.vessels[0]
 

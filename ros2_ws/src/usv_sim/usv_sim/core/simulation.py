@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .lockstep import StepBarrier
-from .metrics import MetricsAccumulator, write_metrics
+from .metrics import MetricsAccumulator, formation_errors, write_metrics
 from .scenario import Scenario
 from .world import build_plant
 
@@ -37,6 +37,7 @@ class Simulation:
         self.acc = MetricsAccumulator(self.names, [v.role for v in scenario.vessels], scenario.control_period,
                                       scenario.band_m)
         self._measured, self._measured_k = None, -1
+        self.offsets = np.array(scenario.offsets)
 
     @property
     def done(self) -> bool:
@@ -55,9 +56,10 @@ class Simulation:
         tau, desired = self.barrier.close(missing, now)
         x = self.plant.x
         err = np.hypot(x[:, 0] - desired[:, 0], x[:, 1] - desired[:, 1])
+        form = formation_errors(x, self.offsets, desired[0])
         x_k, d_k = (x.copy(), self.plant.true_disturbance()) if truth else (None, None)
         applied = self.plant.step(tau)
-        self.acc.add(err, applied, missing)
+        self.acc.add(err, applied, missing, formation_err=form)
         return StepRecord(k, x_k, d_k, applied, missing)
 
     def finish(self, lvtd: bool, metrics_path: str, wall_s: float, mode: str, extra: dict | None) -> dict:

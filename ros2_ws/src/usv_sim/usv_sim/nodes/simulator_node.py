@@ -23,15 +23,18 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray, Int32MultiArray, UInt64
+from std_msgs.msg import Bool, Int32MultiArray, UInt64
 
 from usv_sim.core.lockstep import StepBarrier
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
 from usv_sim.core.simulation import Simulation
 from usv_transport import messages as msg
-from usv_transport.node import DeclaredParameters, NodeSetupError, run_node, subscribe_decoded, wait_for_acks
-from usv_transport.qos import LATCHED, MEMBERS_QOS, PUBLISH_QOS, STEP_QOS
+from usv_transport.node import (DeclaredParameters, NodeSetupError, new_extra_publishers, run_node, subscribe_decoded,
+                                wait_for_acks)
+from usv_transport.qos import LATCHED, PUBLISH_QOS, STEP_QOS
+
+from .fleet_link import FleetLink
 
 WATCHDOG_PERIOD_S = 0.02
 
@@ -87,11 +90,7 @@ class SimulatorNode(Node):
         for i, nm in enumerate(names):
             subscribe_decoded(self, PoseStamped, f"/{nm}/desired_pose", msg.point_of,
                               lambda m, i=i: self._on_desired(i, *m), STEP_QOS)
-        self.fleet_pub = self.create_publisher(Float64MultiArray, msg.FLEET_STATE_TOPIC, PUBLISH_QOS)
-        self.fleet_cmd_sub = self.create_subscription(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, self._on_fleet_cmd,
-                                                      STEP_QOS, raw=True)
-        self.create_subscription(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, self._on_fleet_members, MEMBERS_QOS)
-        self.in_fleet = np.zeros(n, bool)            # steered over the fleet interface
+        self.fleet = FleetLink(self, names, self._on_fleet_rows)
         self.extra_publishers: dict[str, int] = {}   # vessel -> most publishers seen on its cmd_wrench
         self.phase = "startup"
         self.done_future, self.exit_code = Future(), 0
@@ -111,18 +110,6 @@ class SimulatorNode(Node):
         if self.barrier.recorder_at(self.clock.step_of_ns(m.data), time.monotonic()):
             self._publish_step(range(len(self.names)))
 
-    def _on_fleet_members(self, m: Int32MultiArray) -> None:
-        idx = [int(i) for i in m.data]
-        bad = [i for i in idx if not 0 <= i < len(self.names)]
-        if bad:
-            self.get_logger().error(f"{msg.FLEET_MEMBERS_TOPIC}: vessel indices {bad} not in 0..{len(self.names) - 1}: "
-                                    "ignored")
-            return
-        new = [i for i in idx if not self.in_fleet[i]]
-        self.in_fleet[idx] = True
-        if new:
-            self.get_logger().info("steered by a fleet node: " + ", ".join(self.names[i] for i in new))
-
     def _on_cmd(self, i: int, stamp_ns: int, tau_u: float, tau_r: float) -> None:
         if self._take_cmd(i, self.clock.step_of_ns(stamp_ns), (tau_u, tau_r)):
             self._maybe_advance()
@@ -131,12 +118,7 @@ class SimulatorNode(Node):
         if self.barrier.take_desired(i, self.clock.step_of_ns(stamp_ns), (x, y), time.monotonic()):
             self._maybe_advance()
 
-    def _on_fleet_cmd(self, m: bytes) -> None:
-        try:
-            k, idx, tau, desired = msg.fleet_commands_of(m, len(self.names))
-        except ValueError as exc:
-            self.get_logger().error(f"ignoring a malformed fleet command: {exc}", throttle_duration_sec=1.0)
-            return
+    def _on_fleet_rows(self, k: int, idx, tau, desired) -> None:
         if self.barrier.take_rows(k, idx, tau, desired, time.monotonic(), self._warn_non_finite):
             self._maybe_advance()
 
@@ -157,13 +139,10 @@ class SimulatorNode(Node):
         if k % self.clock_every == 0:
             self.clock_pub.publish(ClockMsg(clock=self.clock.stamp(k)))
         measured = self.sim.measured()
-        fleet = False
         for i in vessels:
             if self.odom_pubs[i].get_subscription_count():
                 self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
-            fleet |= bool(self.in_fleet[i])
-        if fleet and self.fleet_pub.get_subscription_count():
-            self.fleet_pub.publish(msg.fleet_states(k, measured))
+        self.fleet.publish(k, measured, vessels)
         self.barrier.published(time.monotonic())
 
     def _maybe_advance(self) -> None:
@@ -208,8 +187,8 @@ class SimulatorNode(Node):
     def _ready(self) -> np.ndarray:
         """Per vessel: its odom and its cmd_wrench (or the fleet topics, for a fleet member)
         matched to a controller (not only discovered)."""
-        fleet = self.fleet_pub.get_subscription_count() >= 1 and self.fleet_cmd_sub.get_publisher_count() >= 1
-        return np.array([(self.in_fleet[i] and fleet) or (self.odom_pubs[i].get_subscription_count() >= 1
+        fleet = self.fleet.matched()
+        return np.array([(self.fleet.members[i] and fleet) or (self.odom_pubs[i].get_subscription_count() >= 1
                                                           and self.cmd_subs[i].get_publisher_count() >= 1)
                          for i in range(len(self.names))])
 
@@ -269,14 +248,10 @@ class SimulatorNode(Node):
 
     def _check_intruders(self) -> None:
         """More than one publisher on a vessel's cmd_wrench: someone else is steering it."""
-        for nm in self.names:
-            count = self.count_publishers(f"/{nm}/cmd_wrench")
-            if count > 1 and count > self.extra_publishers.get(nm, 1):
-                self.extra_publishers[nm] = count
-                nodes = [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                         for i in self.get_publishers_info_by_topic(f"/{nm}/cmd_wrench")]
-                self.get_logger().error(f"/{nm}/cmd_wrench has {count} publishers ({', '.join(nodes)}): "
-                                        "the run is marked in metrics.json (extra_publishers)")
+        for nm, count, nodes in new_extra_publishers(self, {nm: f"/{nm}/cmd_wrench" for nm in self.names},
+                                                     self.extra_publishers):
+            self.get_logger().error(f"/{nm}/cmd_wrench has {count} publishers ({', '.join(nodes)}): "
+                                    "the run is marked in metrics.json (extra_publishers)")
 
     def _finish(self, exit_code: int = 0) -> None:
         self.phase, self.exit_code = "done", exit_code
@@ -288,7 +263,7 @@ class SimulatorNode(Node):
             self.get_logger().info(self.sim.done_line(metrics, wall))
         self.done_pub.publish(UInt64(data=self.barrier.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
-        if not wait_for_acks([self.done_pub, self.fleet_pub, *self.odom_pubs, self.truth_pub, self.missed_pub,
+        if not wait_for_acks([self.done_pub, self.fleet.pub, *self.odom_pubs, self.truth_pub, self.missed_pub,
                               self.clock_pub], 3.0):
             self.get_logger().warning("not every subscriber acknowledged the last messages")
         self.done_future.set_result(exit_code)
