@@ -2,6 +2,7 @@
 import math
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from usv_sim.core.actuator import ActuatorLimits, limit_command
@@ -70,3 +71,40 @@ def test_limit_command_saturates_and_rate_limits():
     assert_allclose(limit_command(100.0, 100.0, 29.9, 19.9, lim, 0.01), (30.0, 20.0))
     # within both: unchanged
     assert_allclose(limit_command(10.5, 5.2, 10.0, 5.0, lim, 0.01), (10.5, 5.2))
+
+
+def test_a_current_alone_carries_the_vessel_at_its_velocity():
+    """No thrust, a current of 0.3 m/s towards 30 deg: the damping acts on the velocity
+    relative to the water, so the vessel ends drifting with the current, over ground
+    (R(psi) [u, v] = V_c), no longer turning (r -> 0)."""
+    import math
+    from usv_sim.core.actuator import ActuatorLimits
+    from usv_sim.core.disturbance import DisturbanceSpec, FleetDisturbance
+    from usv_sim.core.model import VesselParams
+    from usv_sim.core.plant import FleetPlant
+    Vc = (0.3 * math.cos(math.pi / 6), 0.3 * math.sin(math.pi / 6))
+    lim = ActuatorLimits(30.0, 20.0, 150.0, 100.0)
+    plant = FleetPlant(["a"], np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), [VesselParams()], [lim],
+                       FleetDisturbance([DisturbanceSpec()]), dt=0.05, current=Vc)
+    assert plant.backend == "python"                 # the C step has no current
+    for _ in range(2000):                            # 100 s: many times m/d (about 2 s)
+        plant.step(np.zeros((1, 2)))
+    x, y, psi, u, v, r = plant.x[0]
+    ground = (u * math.cos(psi) - v * math.sin(psi), u * math.sin(psi) + v * math.cos(psi))
+    np.testing.assert_allclose(ground, Vc, atol=1e-9)
+    assert abs(r) < 1e-6           # no relative velocity left, so no Munk moment (it turned the hull while spinning up)
+    np.testing.assert_allclose((x, y), np.array(Vc) * 100.0, atol=1.0)     # the spin-up lag: about Vc times 2-3 s
+
+
+def test_a_scenario_current_reaches_the_plant_and_is_checked(tmp_path, line_path):
+    import math
+    from usv_formation.scenario import ScenarioError, load_scenario
+    from usv_sim.core.world import build_plant
+    p = tmp_path / "c.yaml"
+    p.write_text(f"base: {line_path}\nenvironment: {{current: {{speed: 0.2, direction: pi/2}}}}\n")
+    s = load_scenario(p)
+    np.testing.assert_allclose(s.current, (0.0, 0.2), atol=1e-15)
+    assert build_plant(s).backend == "python" and build_plant(load_scenario(line_path)).current is None
+    p.write_text(f"base: {line_path}\nenvironment: {{current: {{speed: -1}}}}\n")
+    with pytest.raises(ScenarioError, match=r"environment\.current\.speed: must be >= 0, got -1"):
+        load_scenario(p)

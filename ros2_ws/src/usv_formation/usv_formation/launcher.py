@@ -24,6 +24,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -355,7 +356,6 @@ class Run:
         if tee:       # the simulator's lines go to its log and to our stderr
             proc.popen = subprocess.Popen(proc.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, text=True, bufsize=1)
-            import threading
 
             def copy():
                 for line in proc.popen.stdout:

@@ -85,8 +85,10 @@ def body_acceleration(u, v, r, tau_u, tau_r, d_u, d_v, d_r, p: VesselParams):
     return u_dot, v_dot, r_dot
 
 
-def dynamics(t, x, tau, d, p: VesselParams):
-    """x' = f(t, x, tau, d, p): eq. (1)-(3).  x (..., 6), tau (..., 2), d (..., 3).
+def dynamics(t, x, tau, d, p: VesselParams, current=None):
+    """x' = f(t, x, tau, d, p): eq. (1)-(3).  x (..., 6), tau (..., 2), d (..., 3);
+    `current` (..., 2): an ocean current's velocity in the world frame [m/s] (None: still water,
+    and the expressions are eq. (3) to the bit).
 
     Returns a new array; inputs are not modified.  `t` is unused (the caller
     evaluates time-varying disturbances) but kept for the f(t, x, ...) signature.
@@ -98,8 +100,20 @@ def dynamics(t, x, tau, d, p: VesselParams):
     out[..., X] = u * c - v * s
     out[..., Y] = u * s + v * c
     out[..., PSI] = r
-    out[..., U], out[..., V], out[..., R] = body_acceleration(
-        u, v, r, tau[..., 0], tau[..., 1], d[..., 0], d[..., 1], d[..., 2], p)
+    if current is None:
+        out[..., U], out[..., V], out[..., R] = body_acceleration(
+            u, v, r, tau[..., 0], tau[..., 1], d[..., 0], d[..., 1], d[..., 2], p)
+        return out
+    # An ocean current, constant and irrotational in the world frame: eq. (3) holds for the
+    # velocity relative to the water, nu_r = nu - nu_c with nu_c = R(psi)^T [V_x, V_y, 0]
+    # (Fossen, Handbook of Marine Craft Hydrodynamics and Motion Control, 2011, the current
+    # model: for such a current M_RB nu' + C_RB(nu) nu = M_RB nu_r' + C_RB(nu_r) nu_r),
+    # and nu_c' = [r v_c, -r u_c, 0] as the body turns under it.
+    u_c = current[..., 0] * c + current[..., 1] * s
+    v_c = -current[..., 0] * s + current[..., 1] * c
+    ur_dot, vr_dot, r_dot = body_acceleration(u - u_c, v - v_c, r, tau[..., 0], tau[..., 1],
+                                              d[..., 0], d[..., 1], d[..., 2], p)
+    out[..., U], out[..., V], out[..., R] = ur_dot + r * v_c, vr_dot - r * u_c, r_dot
     return out
 
 

@@ -96,11 +96,14 @@ class FleetPlant:
     def __init__(self, names: list[str], x0: np.ndarray, params: list[VesselParams],
                  limits: list[ActuatorLimits], disturbance: FleetDisturbance,
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
-                 noise_seed: int | list[int] = 0, use_native: bool | None = None):
+                 noise_seed: int | list[int] = 0, use_native: bool | None = None,
+                 current: tuple[float, float] = (0.0, 0.0)):
         """`noise_seed`: one seed, or one per group of vessels (a batch of runs: the vessels
         of run r are rows r V .. r V + V - 1, and their noise comes from seed r, exactly as
-        a run of their own draws it)."""
+        a run of their own draws it).  `current`: the ocean current's velocity in the world
+        frame [m/s]; the damping acts on the velocity relative to it (model.body_acceleration)."""
         self._lib = None                     # the C kernel, once the inputs are in
+        self.current = None if not any(current) else np.broadcast_to(np.asarray(current, float), (len(names), 2))
         self.names = list(names)
         self.n = len(self.names)
         self.x = np.array(x0, float).reshape(self.n, 6)
@@ -135,8 +138,8 @@ class FleetPlant:
         """Rebuild the C step's copies of the inputs (at start, and when one is replaced)."""
         if self._lib is None:
             return
-        if self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS:
-            self._lib = None
+        if self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS or self.current is not None:
+            self._lib = None         # the C step has no current: the Python reference runs
         else:
             self._setup_native()
 
@@ -230,7 +233,7 @@ class FleetPlant:
         return self.tau
 
     def _f(self, t, x):
-        return dynamics(t, x, self.tau, self.disturbance.value(t), self.params)
+        return dynamics(t, x, self.tau, self.disturbance.value(t), self.params, self.current)
 
     def _check(self, x: np.ndarray) -> None:
         bad = ~np.isfinite(x) | (np.abs(x) > STATE_BOUNDS)

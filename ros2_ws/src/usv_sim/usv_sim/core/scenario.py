@@ -65,6 +65,7 @@ class Scenario:
                                     # leader_yaw_accel_feedforward
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
+    current: tuple[float, float] = (0.0, 0.0)   # ocean current, world frame [m/s] (environment.current)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -262,6 +263,14 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
 
     controller = sections.controller(top.child("controller", {}), dt)
 
+    renv = top.child("environment", {})
+    rc = renv.child("current", {})
+    speed = rc.number("speed", 0.0, lo=0.0, hi=5.0)
+    direction = rc.number("direction", 0.0, lo=-2 * math.pi, hi=2 * math.pi)
+    rc.done()
+    renv.done()
+    current = (speed * math.cos(direction), speed * math.sin(direction))
+
     rdist = top.child("disturbance", {})
     random_phases = rdist.boolean("random_phases", False)
     if rdist.data:
@@ -323,7 +332,7 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
     return Scenario(name=name, source=source, duration=duration, control_period=dt, plant_substeps=substeps,
                     seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
                     random_phases=random_phases, noise=noise, initial_spread=initial_spread, controller=controller,
-                    vessels=tuple(vessels), band_m=band)
+                    vessels=tuple(vessels), band_m=band, current=current)
 
 
 def _merge(base: Any, over: Any) -> Any:

@@ -58,4 +58,4 @@ def build_plant(scenario: Scenario) -> FleetPlant:
         limits=[v.limits for v in scenario.vessels],
         disturbance=FleetDisturbance(specs),
         dt=scenario.control_period, substeps=scenario.plant_substeps,
-        noise=scenario.noise, noise_seed=noise_seed)
+        noise=scenario.noise, noise_seed=noise_seed, current=scenario.current)
