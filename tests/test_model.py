@@ -108,3 +108,58 @@ def test_a_scenario_current_reaches_the_plant_and_is_checked(tmp_path, line_path
     p.write_text(f"base: {line_path}\nenvironment: {{current: {{speed: -1}}}}\n")
     with pytest.raises(ScenarioError, match=r"environment\.current\.speed: must be >= 0, got -1"):
         load_scenario(p)
+
+
+def test_wind_loads_by_hand():
+    """Blendermann's coefficients at the two angles one can do by hand: wind on the bow
+    (a drag aft, no side force or moment) and on the port beam (a side force to starboard)."""
+    from usv_sim.core.wind import RHO_AIR, Wind, loads
+    w = Wind(speed=10.0, direction=math.pi)                  # blowing towards the west: on the bow of a hull facing east
+    at_rest = np.zeros(6)
+    q = 0.5 * RHO_AIR * 100.0
+    assert_allclose(loads(at_rest, 10.0, w), [q * -0.55 * w.frontal_area, 0.0, 0.0], atol=1e-12)
+    beam = Wind(speed=10.0, direction=-math.pi / 2)          # blowing towards the south: from port
+    f = loads(at_rest, 10.0, beam)
+    assert_allclose(f[:2], [0.0, q * -0.90 * beam.lateral_area], atol=1e-12)
+    # moving into still air is a head wind of the same speed
+    moving = np.array([0.0, 0.0, 0.0, 10.0, 0.0, 0.0])
+    assert_allclose(loads(moving, 0.0, w), loads(at_rest, 10.0, w), atol=1e-12)
+
+
+def test_gusts_have_their_std_and_time_constant():
+    from usv_sim.core.wind import Gusts, Wind
+    w = Wind(speed=5.0, gust_std=1.5, gust_time_constant=4.0)
+    g = Gusts(w, 0.1, [3])
+    series = []
+    for _ in range(200_000):
+        series.append(g.speed()[0])
+        g.advance()
+    s = np.array(series) - 5.0
+    assert s.std() == pytest.approx(1.5, rel=0.05)
+    lag = 40                                                  # one time constant
+    rho = np.corrcoef(s[:-lag], s[lag:])[0, 1]
+    assert rho == pytest.approx(math.exp(-1.0), abs=0.05)
+
+
+def test_a_scenario_wind_reaches_the_plant_and_the_batch_draws_its_gusts_as_a_single_run(tmp_path, line_path):
+    import dataclasses
+    from usv_formation.core.batch import run_batch
+    from usv_formation.core.runner import run_headless
+    from usv_formation.scenario import ScenarioError, load_scenario
+    from usv_sim.core.world import build_plant
+    p = tmp_path / "w.yaml"
+    p.write_text(f"base: {line_path}\nduration: 6.0\n"
+                 "environment: {wind: {speed: 8.0, direction: 0.5, gust_std: 2.0, gust_time_constant: 3.0}}\n")
+    s = load_scenario(p)
+    assert s.wind.speed == 8.0 and build_plant(s).backend == "python"
+    batch = run_batch(s, [4, 5])
+    for seed, m in zip([4, 5], batch):
+        single = run_headless(dataclasses.replace(s, seed=seed)).metrics
+        for name, v in single["vessels"].items():
+            assert m["vessels"][name]["final_error_m"] == pytest.approx(v["final_error_m"], rel=1e-9), (seed, name)
+    calm = run_headless(dataclasses.replace(s, wind=dataclasses.replace(s.wind, speed=0.0, gust_std=0.0))).metrics
+    assert calm["vessels"]["leader"]["final_error_m"] != pytest.approx(
+        batch[0]["vessels"]["leader"]["final_error_m"], rel=1e-3)
+    p.write_text(f"base: {line_path}\nenvironment: {{wind: {{speed: 8, gust_time_constant: 0}}}}\n")
+    with pytest.raises(ScenarioError, match=r"environment\.wind\.gust_time_constant: must be > 0, got 0"):
+        load_scenario(p)

@@ -35,7 +35,8 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
                        limits=[v.limits for _ in range(R) for v in scenario.vessels],
                        disturbance=FleetDisturbance([spec for p in parts for spec in p[2]]),
                        dt=scenario.control_period, substeps=scenario.plant_substeps,
-                       noise=scenario.noise, noise_seed=[p[3] for p in parts], current=scenario.current)
+                       noise=scenario.noise, noise_seed=[p[3] for p in parts], current=scenario.current,
+                       wind=scenario.wind, wind_seed=[p[4] for p in parts])
     formation = Formation(scenario, use_lvtd, ARRAY_MATH)
     offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator(names, [v.role for _ in range(R) for v in scenario.vessels],

@@ -23,6 +23,8 @@ from . import native
 from .actuator import ActuatorLimits, limit_command
 from .disturbance import FleetDisturbance
 from .model import PSI, STATE_NAMES, VesselParams, dynamics, rk4_step, stack_params
+from .wind import Gusts, Wind
+from .wind import loads as wind_loads
 
 
 class DivergenceError(RuntimeError):
@@ -97,11 +99,13 @@ class FleetPlant:
                  limits: list[ActuatorLimits], disturbance: FleetDisturbance,
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
                  noise_seed: int | list[int] = 0, use_native: bool | None = None,
-                 current: tuple[float, float] = (0.0, 0.0)):
+                 current: tuple[float, float] = (0.0, 0.0), wind: Wind | None = None,
+                 wind_seed: int | list[int] = 0):
         """`noise_seed`: one seed, or one per group of vessels (a batch of runs: the vessels
         of run r are rows r V .. r V + V - 1, and their noise comes from seed r, exactly as
         a run of their own draws it).  `current`: the ocean current's velocity in the world
-        frame [m/s]; the damping acts on the velocity relative to it (model.body_acceleration)."""
+        frame [m/s]; the damping acts on the velocity relative to it (model.dynamics).  `wind`:
+        the wind (wind.py), its gusts seeded by `wind_seed` (one per group, as the noise)."""
         self._lib = None                     # the C kernel, once the inputs are in
         self.current = None if not any(current) else np.broadcast_to(np.asarray(current, float), (len(names), 2))
         self.names = list(names)
@@ -123,6 +127,10 @@ class FleetPlant:
             raise ValueError(f"FleetPlant: {self.n} vessels do not split into {len(seeds)} noise groups")
         self._noise_rngs = [np.random.default_rng(s) for s in seeds]
         self._noise_block, self._noise_k = None, NOISE_BLOCK
+        self.wind = wind if wind is not None and wind.any() else None
+        wind_seeds = [wind_seed] if np.isscalar(wind_seed) else list(wind_seed)
+        self._gusts = Gusts(self.wind, self.dt, wind_seeds) if self.wind is not None else None
+        self._gust_rows = np.repeat(np.arange(len(wind_seeds)), self.n // len(wind_seeds))
         lib = _native_lib() if use_native is not False else None
         if use_native and lib is None:
             raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
@@ -138,8 +146,9 @@ class FleetPlant:
         """Rebuild the C step's copies of the inputs (at start, and when one is replaced)."""
         if self._lib is None:
             return
-        if self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS or self.current is not None:
-            self._lib = None         # the C step has no current: the Python reference runs
+        if (self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS or self.current is not None
+                or self.wind is not None):
+            self._lib = None         # the C step has no current or wind: the Python reference runs
         else:
             self._setup_native()
 
@@ -160,9 +169,9 @@ class FleetPlant:
         self._c_K = self._c["amp"].shape[-1]
 
     def true_disturbance(self) -> np.ndarray:
-        """d(t_k) for every vessel, shape (n, 3)."""
+        """d(t_k) for every vessel, shape (n, 3): the disturbance, and the wind loads at x(t_k)."""
         if self._lib is None:
-            return self.disturbance.value(self.t)
+            return self._d(self.t, self.x)
         a = self._c_at
         self._lib.usv_disturbance(self.n, self._c_K, self.t, a["bias"], a["amp"], a["omega"], a["phase"], a["d"])
         return self._c["d"].copy()
@@ -215,6 +224,8 @@ class FleetPlant:
         self.t = self.k * self.dt
         self._check(x)
         self.x = x
+        if self._gusts is not None:
+            self._gusts.advance()          # the next period's gust
         return self.tau
 
     def _step_native(self) -> np.ndarray:
@@ -232,8 +243,14 @@ class FleetPlant:
         self.x = x
         return self.tau
 
+    def _d(self, t, x):
+        d = self.disturbance.value(t)
+        if self.wind is not None:
+            d = d + wind_loads(x, self._gusts.speed()[self._gust_rows], self.wind)
+        return d
+
     def _f(self, t, x):
-        return dynamics(t, x, self.tau, self.disturbance.value(t), self.params, self.current)
+        return dynamics(t, x, self.tau, self._d(t, x), self.params, self.current)
 
     def _check(self, x: np.ndarray) -> None:
         bad = ~np.isfinite(x) | (np.abs(x) > STATE_BOUNDS)

@@ -25,6 +25,7 @@ from .actuator import ActuatorLimits
 from .disturbance import AxisDisturbance, DisturbanceSpec, Sinusoid
 from .model import PARAM_NAMES, VesselParams
 from .plant import MeasurementNoise
+from .wind import Wind
 from .strict_yaml import Reader, ScenarioError, check_number, read_yaml  # noqa: F401 (ScenarioError: re-exported)
 
 
@@ -66,6 +67,7 @@ class Scenario:
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
     current: tuple[float, float] = (0.0, 0.0)   # ocean current, world frame [m/s] (environment.current)
+    wind: Wind = Wind()                          # environment.wind
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -268,8 +270,20 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
     speed = rc.number("speed", 0.0, lo=0.0, hi=5.0)
     direction = rc.number("direction", 0.0, lo=-2 * math.pi, hi=2 * math.pi)
     rc.done()
-    renv.done()
     current = (speed * math.cos(direction), speed * math.sin(direction))
+    rw = renv.child("wind", {})
+    d = Wind()
+    wind = Wind(speed=rw.number("speed", 0.0, lo=0.0, hi=40.0),
+                direction=rw.number("direction", 0.0, lo=-2 * math.pi, hi=2 * math.pi),
+                gust_std=rw.number("gust_std", 0.0, lo=0.0, hi=20.0),
+                gust_time_constant=rw.number("gust_time_constant", d.gust_time_constant, lo=0.0, lo_strict=True,
+                                             hi=3600.0),
+                frontal_area=rw.number("frontal_area", d.frontal_area, lo=0.0, lo_strict=True, hi=1e4),
+                lateral_area=rw.number("lateral_area", d.lateral_area, lo=0.0, lo_strict=True, hi=1e5),
+                length=rw.number("length", d.length, lo=0.0, lo_strict=True, hi=1e3),
+                lateral_centroid=rw.number("lateral_centroid", d.lateral_centroid, lo=-1e3, hi=1e3))
+    rw.done()
+    renv.done()
 
     rdist = top.child("disturbance", {})
     random_phases = rdist.boolean("random_phases", False)
@@ -332,7 +346,7 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
     return Scenario(name=name, source=source, duration=duration, control_period=dt, plant_substeps=substeps,
                     seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
                     random_phases=random_phases, noise=noise, initial_spread=initial_spread, controller=controller,
-                    vessels=tuple(vessels), band_m=band, current=current)
+                    vessels=tuple(vessels), band_m=band, current=current, wind=wind)
 
 
 def _merge(base: Any, over: Any) -> Any:

@@ -3,7 +3,7 @@
 Randomness is drawn from one seed (`scenario.seed`), split into independent
 streams, so a scenario and its seed fix every number of a run:
   stream 0: plant parameter error   stream 1: disturbance phases   stream 2: sensor noise
-  stream 3: initial-pose spread
+  stream 3: initial-pose spread     stream 4: wind gusts
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from .plant import FleetPlant
 from .scenario import Scenario
 
 
-def rng_streams(seed: int, n: int = 4) -> list[np.random.Generator]:
+def rng_streams(seed: int, n: int = 5) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(n)]
 
 
@@ -42,20 +42,21 @@ def initial_states(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
 
 
 def plant_parts(scenario: Scenario):
-    """(x0, true params, disturbance specs, noise seed) drawn from the scenario's seed."""
-    r_params, r_phase, r_noise, r_init = rng_streams(scenario.seed)
+    """(x0, true params, disturbance specs, noise seed, wind seed) drawn from the scenario's seed."""
+    r_params, r_phase, r_noise, r_init, r_wind = rng_streams(scenario.seed)
     specs = [v.disturbance for v in scenario.vessels]
     if scenario.random_phases:
         specs = [s.with_random_phases(r_phase) for s in specs]
     return (initial_states(scenario, r_init), true_params(scenario, r_params), specs,
-            int(r_noise.integers(2**63)))
+            int(r_noise.integers(2**63)), int(r_wind.integers(2**63)))
 
 
 def build_plant(scenario: Scenario) -> FleetPlant:
-    x0, params, specs, noise_seed = plant_parts(scenario)
+    x0, params, specs, noise_seed, wind_seed = plant_parts(scenario)
     return FleetPlant(
         names=[v.name for v in scenario.vessels], x0=x0, params=params,
         limits=[v.limits for v in scenario.vessels],
         disturbance=FleetDisturbance(specs),
         dt=scenario.control_period, substeps=scenario.plant_substeps,
-        noise=scenario.noise, noise_seed=noise_seed, current=scenario.current)
+        noise=scenario.noise, noise_seed=noise_seed, current=scenario.current,
+        wind=scenario.wind, wind_seed=wind_seed)
