@@ -60,18 +60,19 @@ def scenario(tmp_path, line_path):
     return make
 
 
-def test_killed_follower_degrades_then_rejoins(tmp_path, scenario):
+@pytest.mark.parametrize("kill_after", ["2", "0.1"], ids=["after_2_s", "after_0.1_s"])
+def test_killed_follower_degrades_then_rejoins(tmp_path, scenario, kill_after):
+    """Killed at the first progress line: after 2 s of stepping, and within its first
+    second (0.1 s), then restarted: it rejoins either way."""
     scen = scenario(120.0)
     out = tmp_path / "out"
     with private_domain() as domain:
-        # the first progress line after 2 s of stepping: the graph settled (a follower killed
-        # 0.1 s in once never answered again after its restart, in CI, cause not known), and
-        # the run far from its end at 20x (the default 5 s came near it on a fast host)
         # over UDP: the replacement below starts while the simulator is stopped, and Fast DDS's
         # shared-memory transport can self-deadlock creating a node whose peer's port is not
-        # served (its issue #6485, docs/reliability.md); the transport is not under test
+        # served (its issue #6485, docs/reliability.md): both replacements of a killed follower
+        # once hung so, with empty logs, in a fresh-clone run; the transport is not under test
         run = _start_run(scen, out, domain, "--step-timeout", "2.0",
-                         env={"USV_PROGRESS_PERIOD": "2", "USV_TRANSPORT": "udp"})
+                         env={"USV_PROGRESS_PERIOD": kill_after, "USV_TRANSPORT": "udp"})
         try:
             _wait_log(out / "logs" / "simulator.log", "real-time factor")
             victim = _pids(f"__ns:=/follower_2 -p scenario:={scen}")

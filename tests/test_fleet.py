@@ -148,3 +148,18 @@ def test_real_time_fleet_follows_and_holds_zero_thrust_without_a_leader(tmp_path
     assert k == 5 and idx.tolist() == [1, 2]
     assert not tau.any() and np.isnan(desired).all()
     assert not node.formation.followers[0].controller._started
+
+
+def test_a_second_fleet_node_claiming_a_vessel_is_reported(tmp_path, line_path):
+    """Two fleet nodes steering follower_1: the simulator says so in its log and marks the
+    run in metrics.json (fleet_conflicts), as it does a second cmd_wrench publisher."""
+    p = tmp_path / "two.yaml"
+    p.write_text(f"base: {line_path}\nduration: 1.0\n")
+
+    def fleets(ctx):
+        return [FleetNode(["follower_1"], context=ctx, parameter_overrides=[Parameter("scenario", value=str(p))])
+                for _ in range(2)]
+    ros = _run(p, tmp_path, followers=["follower_2"], extra_nodes=fleets)
+    claims = ros["fleet_conflicts"]["follower_1"]
+    assert list(ros["fleet_conflicts"]) == ["follower_1"] and len(claims) == 2
+    assert all(c.startswith("/fleet ") for c in claims) and claims[0] != claims[1]

@@ -47,6 +47,15 @@ TRUTH_TOPIC = "/simulator/truth"
 TRUTH_FIELDS = STATE_COLUMNS + ("d_u", "d_v", "d_r", "tau_u", "tau_r")
 
 
+def fleet_members(indices, claim: str):
+    """/fleet/members: the vessel indices a fleet node steers, its claim (who it is) as the
+    layout's one label."""
+    from std_msgs.msg import Int32MultiArray, MultiArrayDimension, MultiArrayLayout
+    idx = [int(i) for i in indices]
+    return Int32MultiArray(layout=MultiArrayLayout(dim=[MultiArrayDimension(label=claim, size=len(idx),
+                                                                            stride=len(idx))]), data=idx)
+
+
 def fleet_members_of(data, n_vessels: int) -> list[int]:
     """The vessel indices a fleet node announced on /fleet/members; ValueError if one is
     not a vessel of the scenario."""

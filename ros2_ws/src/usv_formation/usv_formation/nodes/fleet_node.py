@@ -29,6 +29,7 @@ the controllers.
 from __future__ import annotations
 
 import sys
+import uuid
 
 import numpy as np
 from rclpy.node import Node
@@ -79,7 +80,9 @@ class FleetNode(Node):
 
         self.cmd_pub = self.create_publisher(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, PUBLISH_QOS)
         members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, LATCHED)
-        members.publish(Int32MultiArray(data=[int(i) for i in self.indices]))
+        # who claims them: the node's name and a token of its own (two fleet nodes may share a name)
+        self.claim = f"{self.get_fully_qualified_name()} {uuid.uuid4().hex[:8]}"
+        members.publish(msg.fleet_members(self.indices, self.claim))
         self.create_subscription(Float64MultiArray, msg.FLEET_STATE_TOPIC, self._on_states, STEP_QOS, raw=True)
         if with_leader:
             self.state_pub = self.create_publisher(MultiDOFJointTrajectory, leader_topic, PUBLISH_QOS)

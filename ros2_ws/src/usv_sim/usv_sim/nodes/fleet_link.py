@@ -19,6 +19,8 @@ class FleetLink:
         """`on_rows(k, idx, tau, desired)`: a well-formed /fleet/cmd of step k."""
         self.node, self.names, self.on_rows = node, names, on_rows
         self.members = np.zeros(len(names), bool)           # steered over the fleet interface
+        self.owner: dict[int, str] = {}                       # vessel index -> the fleet node's claim
+        self.conflicts: dict[str, list[str]] = {}             # vessel -> the claims of every fleet node on it
         self.pub = node.create_publisher(Float64MultiArray, msg.FLEET_STATE_TOPIC, PUBLISH_QOS)
         self.cmd_sub = node.create_subscription(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, self._on_cmd,
                                                 STEP_QOS, raw=True)
@@ -39,6 +41,14 @@ class FleetLink:
         except ValueError as exc:
             self.node.get_logger().error(f"{msg.FLEET_MEMBERS_TOPIC}: {exc}: ignored")
             return
+        claim = m.layout.dim[0].label if m.layout.dim else "(a fleet node)"
+        for i in idx:
+            if self.owner.setdefault(i, claim) != claim:
+                claims = sorted(set(self.conflicts.get(self.names[i], [self.owner[i]])) | {claim})
+                self.conflicts[self.names[i]] = claims
+                self.node.get_logger().error(f"{self.names[i]} is claimed by {len(claims)} fleet nodes "
+                                             f"({', '.join(claims)}): the run is marked in metrics.json "
+                                             "(fleet_conflicts)")
         new = [i for i in idx if not self.members[i]]
         self.members[idx] = True
         if new:

@@ -258,8 +258,10 @@ class SimulatorNode(Node):
         wall = time.monotonic() - self._t0_wall
         if self.sim.acc.count:
             self._check_intruders()
+            marks = {k: v for k, v in (("extra_publishers", self.extra_publishers),
+                                       ("fleet_conflicts", self.fleet.conflicts)) if v}
             metrics = self.sim.finish(self.lvtd, self.metrics_path, wall, "realtime" if self.realtime else "lockstep",
-                                      {"extra_publishers": self.extra_publishers} if self.extra_publishers else None)
+                                      marks or None)
             self.get_logger().info(self.sim.done_line(metrics, wall))
         self.done_pub.publish(UInt64(data=self.barrier.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
