@@ -117,10 +117,10 @@ def test_a_short_run_scores_its_second_half_and_says_never_for_a_vessel_still_ou
 
 
 @pytest.mark.parametrize("case", ["circle_parallel", "straight_triangle"])
-def test_without_noise_the_formation_error_is_the_tracking_error(repo, case):
+def test_without_noise_the_formation_error_is_the_tracking_error(runs, case):
     """With exact feedback a follower's desired point is its slot from the leader's true
     pose (up to the heading's trip through a quaternion), so both errors agree."""
-    m = run_headless(load_scenario(repo / "scenarios" / f"{case}.yaml")).metrics
+    m = runs[case, True].metrics
     for name, v in m["vessels"].items():
         for key in ("settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m"):
             assert v[f"formation_{key}"] == pytest.approx(v[key], abs=1e-9), (name, key)
