@@ -404,8 +404,8 @@ def _usage_error(exc: UsageError) -> int:
 
 
 def launch(o: Options, t: Tuning) -> int:
-    from usv_sim.core.metrics import most_missed, summary_table
-
+    # imported here, not at the top: the reaper (`--reap`) starts this module, and it must
+    # start at once, without the scenario code and numpy
     from .bag.topics import selected_topics
     from .cli import caller_path, out_folder
     from .scenario import ScenarioError, load_scenario
@@ -466,7 +466,7 @@ def launch(o: Options, t: Tuning) -> int:
     mode = f"real time x{o.rate:g}" if o.realtime else "lock-step"
     print(f"[run] scenario {scenario.name}, domain {env['ROS_DOMAIN_ID']}, transport {transport}{why}, "
           f"executor {t.executor}, {mode}; logs in {out / 'logs'}", file=sys.stderr)
-    return _supervise(o, plan(o, t, scenario, root, out, bag), out, bag, most_missed, summary_table)
+    return _supervise(o, plan(o, t, scenario, root, out, bag), out, bag)
 
 
 def _bag_holds(bag: Path, o: Options) -> str:
@@ -493,7 +493,8 @@ def _on_signal(signum, frame):
     raise Interrupted
 
 
-def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, most_missed, summary_table) -> int:
+def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None) -> int:
+    from usv_sim.core.metrics import most_missed, summary_table
     run = Run(out)
     # also when started with SIGINT ignored (a background job of a non-interactive shell)
     signal.signal(signal.SIGINT, _on_signal)

@@ -211,7 +211,7 @@ def summary_table(metrics: dict) -> str:
                     f"{v['max_abs_tau_u']:>12.2f}{v['max_abs_tau_r']:>13.2f}{v['tau_r_total_variation']:>11.1f}")
     f = metrics["formation"]
     rows.append(f"{'formation':<24}{settle(f['settling_time_s']):>11}{num(f['steady_rms_error_m'], '.4f'):>10}"
-                f"{num(f['steady_max_error_m'], '.4f'):>10}{'':>10}{num(f['steady_rms_error_m'], '.4f'):>13}")
+                f"{num(f['steady_max_error_m'], '.4f'):>10}")
     window = metrics.get("steady_window_s")
     late = [n for n, v in metrics["vessels"].items()
             if window is not None and (v["settling_time_s"] is None

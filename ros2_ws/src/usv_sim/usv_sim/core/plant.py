@@ -122,13 +122,10 @@ class FleetPlant:
         self.noise = noise or MeasurementNoise()
         self._noise_std = self.noise.std()
         self._noisy = self.noise.any()
-        seeds = [noise_seed] if np.isscalar(noise_seed) else list(noise_seed)
-        if self.n % len(seeds):
-            raise ValueError(f"FleetPlant: {self.n} vessels do not split into {len(seeds)} noise groups")
-        self._noise_rngs = [np.random.default_rng(s) for s in seeds]
+        self._noise_rngs = [np.random.default_rng(s) for s in self._groups(noise_seed, "noise")]
         self._noise_block, self._noise_k = None, NOISE_BLOCK
         self.wind = wind if wind is not None and wind.any() else None
-        wind_seeds = [wind_seed] if np.isscalar(wind_seed) else list(wind_seed)
+        wind_seeds = self._groups(wind_seed, "wind")
         self._gusts = Gusts(self.wind, self.dt, wind_seeds) if self.wind is not None else None
         self._gust_rows = np.repeat(np.arange(len(wind_seeds)), self.n // len(wind_seeds))
         lib = _native_lib() if use_native is not False else None
@@ -136,6 +133,13 @@ class FleetPlant:
             raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
         self._lib = lib
         self._refresh_native()
+
+    def _groups(self, seed, what: str) -> list[int]:
+        """One seed, or one per group of vessels (a batch: one per run), as a list."""
+        seeds = [seed] if np.isscalar(seed) else list(seed)
+        if self.n % len(seeds):
+            raise ValueError(f"FleetPlant: {self.n} vessels do not split into {len(seeds)} {what} groups")
+        return seeds
 
     @property
     def backend(self) -> str:
