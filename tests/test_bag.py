@@ -532,3 +532,48 @@ def test_replay_waits_for_its_subscriber_and_has_help(repo, recorded):
     assert player.returncode == 0, out
     assert "once 1 subscriber(s) match /follower_1/odom" in out
     assert len(got) == 150
+
+
+def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_them(tmp_path, circle_path):
+    """sensors: standalone with the EKF: the bag holds every fix (NavSatFix at the scenario's
+    datum, stamped when measured) and every step's filtered odometry with covariance; decoded
+    independently they are the headless run's samples and estimates, and analyze gives the live
+    metrics."""
+    from usv_transport.frames import geodetic_to_enu
+    scen = tmp_path / "sensed.yaml"
+    scen.write_text(f"base: {circle_path}\nduration: 2.0\nsensors: standalone\ncontroller: {{estimator: ekf}}\n")
+    bag = tmp_path / "run.mcap"
+
+    def recorder(ctx):
+        return [RecorderNode(context=ctx, parameter_overrides=[Parameter("scenario", value=str(scen)),
+                                                               Parameter("path", value=str(bag))])]
+    with private_domain() as domain:
+        assert run_graph(scen, domain, tmp_path / "metrics.json", sim_params={"wait_for_recorder": True},
+                         extra_nodes=recorder) == 0
+    s = load_scenario(scen)
+    headless = run_headless(s)
+    names = [v.name for v in s.vessels]
+    fixes, filtered = {}, {}
+    with open(bag, "rb") as f:
+        for _, channel, message, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            vessel, _, topic = channel.topic[1:].partition("/")
+            stamp = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec if hasattr(m, "header") else None
+            k = None if stamp is None else round(stamp / (s.control_period * 1e9))
+            if topic == "gnss/fix" and m.status.status == 0:
+                fixes[(vessel, k)] = geodetic_to_enu(m.latitude, m.longitude, s.sensors.datum)
+                assert m.position_covariance[0] == s.sensors.gnss.noise_std ** 2
+            elif topic == "odom/filtered":
+                q = m.pose.pose.orientation
+                filtered[(vessel, k)] = (m.pose.pose.position.x, m.pose.pose.position.y, 2 * np.arctan2(q.z, q.w),
+                                         m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z)
+                assert m.pose.covariance[0] > 0 and m.twist.covariance[35] > 0
+    want = headless.sensing["gnss"]
+    got = np.full_like(want, np.nan)
+    for (vessel, k), xy in fixes.items():
+        got[k, names.index(vessel)] = xy
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)       # (the fix as sent, before its lat/lon trip)
+    est = np.array([[filtered[(nm, k)] for nm in names] for k in range(s.steps)])
+    ref = headless.sensing["estimate"].copy()
+    ref[..., 2] = np.arctan2(np.sin(ref[..., 2]), np.cos(ref[..., 2]))
+    np.testing.assert_allclose(est, ref, rtol=0, atol=1e-12)
+    assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)

@@ -175,3 +175,59 @@ def test_absurd_sequence_lengths_are_refused():
         cdr.read_float64_array(bytes(bad))
     with pytest.raises(ValueError, match="expected one point"):
         cdr.read_trajectory_point(cdr.Writer().header(0, "map").u32(0).u32(2).bytes())
+
+
+# --- the sensor messages (sensors: rtk | standalone) ---------------------------------------
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_navsatfix_both_ways(frame):
+    from sensor_msgs.msg import NavSatFix
+    lat, lon, alt = 63.43 + RNG.normal() * 1e-3, 10.39 + RNG.normal() * 1e-3, 0.0
+    cov = [1e-4, 0, 0, 0, 2e-4, 0, 0, 0, 0]
+    ours = cdr.navsatfix_bytes(STAMPS[2], frame, lat, lon, alt, cov)
+    m = NavSatFix()
+    _header(m, STAMPS[2], frame)
+    m.status.status, m.status.service = 0, 1
+    m.latitude, m.longitude, m.altitude = lat, lon, alt
+    m.position_covariance = [float(c) for c in cov]
+    m.position_covariance_type = 2
+    assert deserialize_message(ours, NavSatFix) == m      # (rclpy's padding bytes are not zeroed)
+    assert cdr.read_navsatfix(serialize_message(m)) == (STAMPS[2], 0, lat, lon, alt)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_imu_both_ways(frame):
+    from sensor_msgs.msg import Imu
+    q, w = _vec(4), _vec(3)
+    qc, wc = [-1.0] + [0.0] * 8, [3e-6, 0, 0, 0, 3e-6, 0, 0, 0, 3e-6]
+    ours = cdr.imu_bytes(STAMPS[1], frame, q, qc, w, wc)
+    m = Imu()
+    _header(m, STAMPS[1], frame)
+    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = q
+    m.orientation_covariance = qc
+    m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = w
+    m.angular_velocity_covariance = [float(c) for c in wc]
+    m.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+    assert deserialize_message(ours, Imu) == m
+    assert cdr.read_imu(serialize_message(m)) == (STAMPS[1], q, -1.0, w, 3e-6)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_twist_with_covariance_and_odometry_covariance_both_ways(frame):
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+    lin, ang, cov = _vec(3), _vec(3), np.arange(36) * 1e-3
+    ours = cdr.twist_cov_bytes(STAMPS[3], frame, lin, ang, cov)
+    m = TwistWithCovarianceStamped()
+    _header(m, STAMPS[3], frame)
+    m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = lin
+    m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z = ang
+    m.twist.covariance = cov
+    assert deserialize_message(ours, TwistWithCovarianceStamped) == m
+    assert cdr.read_twist_cov(serialize_message(m)) == (STAMPS[3], frame, lin, ang, 0.0)
+    pos, ori = _vec(3), _vec(4)
+    odo = cdr.odometry_cov_bytes(STAMPS[0], frame, "x/base_link", pos, ori, lin, ang, cov, cov[::-1])
+    back = deserialize_message(odo, Odometry)
+    assert list(back.pose.covariance) == list(cov) and list(back.twist.covariance) == list(cov[::-1])
+    assert back.child_frame_id == "x/base_link" and back.twist.twist.angular.z == ang[2]
+    s, p, o, li, an, pc, tc = cdr.read_odometry_cov(odo)
+    assert (s, p, o, li, an) == (STAMPS[0], pos, ori, lin, ang) and np.array_equal(tc, cov[::-1])

@@ -87,3 +87,15 @@ def test_everyone_degraded_at_once_rejoins(tmp_path, line_path):
     for name, missed in m["missed_steps"].items():
         assert missed < 20, (name, missed)          # of 200 steps
     assert m["vessels"]["follower_1"]["max_abs_tau_u"] > 0.0
+
+
+@pytest.mark.parametrize("preset, estimator", [("standalone", "ekf"), ("rtk", "none")])
+def test_sensors_through_the_graph_equal_the_headless_run(tmp_path, circle_path, preset, estimator):
+    """Each sensor on its own topic at its rate, late by its latency, dropping out (standalone:
+    GNSS outages; made frequent here), the estimator in each controller node: still the
+    headless numbers, bit for bit."""
+    p = tmp_path / "sensed.yaml"
+    p.write_text(f"base: {circle_path}\nduration: 3.0\nsensors: {{preset: {preset}, heading: {{dropout_probability: "
+                 f"0.2, outage_s: 0.2}}}}\ncontroller: {{estimator: {estimator}}}\n")
+    ros = run_in_process(p, tmp_path)
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)

@@ -65,6 +65,17 @@ class Writer:
             self.buf += np.ascontiguousarray(values, dtype="<f8").tobytes()
         return self
 
+    def u8(self, value: int) -> "Writer":
+        self.buf += struct.pack("<B", value)
+        return self
+
+    def i8_u16(self, a: int, b: int) -> "Writer":
+        """An int8 then a uint16 (sensor_msgs/NavSatStatus)."""
+        self.buf += struct.pack("<b", a)
+        self._align(2)
+        self.buf += struct.pack("<H", b)
+        return self
+
     def zeros_f64(self, n: int) -> "Writer":
         self._align(8)
         self.buf += bytes(8 * n)
@@ -161,6 +172,101 @@ def odometry_bytes(stamp_ns: int, frame_id: str, child_frame_id: str, position, 
     w.f64(*position, *orientation).zeros_f64(36)
     w.f64(*linear, *angular).zeros_f64(36)
     return w.bytes()
+
+
+def odometry_cov_bytes(stamp_ns: int, frame_id: str, child_frame_id: str, position, orientation, linear, angular,
+                       pose_cov, twist_cov) -> bytes:
+    """nav_msgs/Odometry with its two 6x6 covariances (row-major float64[36])."""
+    w = Writer().header(stamp_ns, frame_id).string(child_frame_id)
+    w.f64(*position, *orientation).f64_array(np.asarray(pose_cov, float))
+    w.f64(*linear, *angular).f64_array(np.asarray(twist_cov, float))
+    return w.bytes()
+
+
+def read_odometry_cov(data: bytes):
+    """(stamp [ns], position, orientation, linear, angular, pose covariance (36), twist covariance (36))."""
+    r = Reader(data, "nav_msgs/Odometry")
+    stamp, _ = r.header()
+    r.string()
+    pose, pcov = r.f64(7), r.f64_array(36).copy()
+    twist, tcov = r.f64(6), r.f64_array(36).copy()
+    return stamp, pose[:3], pose[3:], twist[:3], twist[3:], pcov, tcov
+
+
+def navsatfix_bytes(stamp_ns: int, frame_id: str, lat: float, lon: float, alt: float, cov, status: int = 0,
+                    cov_type: int = 2) -> bytes:
+    """sensor_msgs/NavSatFix: status (default STATUS_FIX 0; SERVICE_GPS 1), position, an ENU
+    covariance (default COVARIANCE_TYPE_DIAGONAL_KNOWN = 2)."""
+    w = Writer().header(stamp_ns, frame_id).i8_u16(status, 1)
+    return w.f64(lat, lon, alt).f64_array(np.asarray(cov, float)).u8(cov_type).bytes()
+
+
+def read_navsatfix(data: bytes) -> tuple[int, int, float, float, float]:
+    """(stamp [ns], status, latitude, longitude, altitude)."""
+    r = Reader(data, "sensor_msgs/NavSatFix")
+    stamp, _ = r.header()
+    status = r._take("b", 1, 1)[0]
+    r._take("H", 2, 2)                       # service
+    lat, lon, alt = r.f64(3)
+    r.skip_f64(9)
+    r._take("B", 1, 1)                       # position_covariance_type
+    return stamp, status, lat, lon, alt
+
+
+@functools.lru_cache(maxsize=256)
+def _head(frame_id: str) -> bytes:
+    """A header (stamp 0) with `frame_id`, padded to 8: what every stamped message here starts
+    with before its float64 fields (written once per frame name)."""
+    w = Writer().header(0, frame_id)
+    w._align(8)
+    return w.bytes()
+
+
+def _stamped_doubles(stamp_ns: int, frame_id: str, fmt: struct.Struct, values) -> bytes:
+    """A header and float64 fields only (Imu, TwistWithCovarianceStamped), in one pack."""
+    buf = bytearray(_head(frame_id))
+    struct.pack_into("<iI", buf, 4, *divmod(int(stamp_ns), 1_000_000_000))
+    return bytes(buf) + fmt.pack(*values)
+
+
+_IMU = struct.Struct("<4d9d3d9d3d9d")
+_IMU_NO_ACCEL = (0.0, 0.0, 0.0, -1.0) + (0.0,) * 8
+_TWIST_COV = struct.Struct("<6d36d")
+
+
+def _body(data: bytes, what: str, fmt: struct.Struct) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp, frame_id, the float64 fields) of a header followed by float64 only."""
+    r = Reader(data, what)
+    stamp, frame = r.header()
+    r.pos += -(r.pos - 4) % 8
+    if r.end == ">" or r.pos + fmt.size > len(data):
+        return stamp, frame, r.f64(fmt.size // 8)           # (the slow path says what is wrong)
+    return stamp, frame, fmt.unpack_from(data, r.pos)
+
+
+def imu_bytes(stamp_ns: int, frame_id: str, orientation, orientation_cov, angular, angular_cov) -> bytes:
+    """sensor_msgs/Imu: orientation xyzw and angular velocity xyz with their covariances (a
+    covariance whose first element is -1 marks that part "not provided"), no acceleration
+    (its covariance's first element -1)."""
+    return _stamped_doubles(stamp_ns, frame_id, _IMU, (*orientation, *orientation_cov, *angular, *angular_cov,
+                                                       *_IMU_NO_ACCEL))
+
+
+def read_imu(data: bytes) -> tuple[int, tuple[float, ...], float, tuple[float, ...], float]:
+    """(stamp [ns], orientation xyzw, its covariance's first element, angular xyz, its first element)."""
+    stamp, _, v = _body(data, "sensor_msgs/Imu", _IMU)
+    return stamp, v[0:4], v[4], v[13:16], v[16]
+
+
+def twist_cov_bytes(stamp_ns: int, frame_id: str, linear, angular, cov) -> bytes:
+    """geometry_msgs/TwistWithCovarianceStamped."""
+    return _stamped_doubles(stamp_ns, frame_id, _TWIST_COV, (*linear, *angular, *np.asarray(cov, float).tolist()))
+
+
+def read_twist_cov(data: bytes) -> tuple[int, str, tuple[float, ...], tuple[float, ...], float]:
+    """(stamp [ns], frame_id, linear xyz, angular xyz, the covariance's first element)."""
+    stamp, frame, v = _body(data, "geometry_msgs/TwistWithCovarianceStamped", _TWIST_COV)
+    return stamp, frame, v[0:3], v[3:6], v[6]
 
 
 def read_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:

@@ -57,3 +57,39 @@ class StepPairs:
             for old in [j for j in buf if j < k]:
                 del buf[old]
         return pair
+
+
+class SensedSteps:
+    """With sensors: each step's samples come on their own topics, in any order.  Which
+    samples step k delivers follows from the sensors' rates and latencies (`due(k)`, from
+    the scenario); a dropped sample comes as a marker (value None).  The pacer (the gyro,
+    every step, no latency) names the steps; a step is ready when every sample due in it
+    is in.  Steps are handed out in order."""
+
+    def __init__(self, due, pacer: str):
+        self.due, self.pacer = due, pacer
+        self.samples: dict[tuple[str, int], object] = {}     # (sensor, measured step) -> value or None
+        self.steps: set[int] = set()
+
+    def sample(self, kind: str, j: int, value) -> None:
+        self.samples[(kind, j)] = value
+        if kind == self.pacer:
+            self.steps.add(j)
+
+    def ready(self, wait: bool = True):
+        """Yield (k, [(sensor, measured step, value)]) for each step whose samples are all in,
+        lowest step first, dropped ones left out (`wait=False`, real time: every step the
+        pacer named, with what is in)."""
+        for k in sorted(self.steps):
+            need = self.due(k)
+            if wait and any(key not in self.samples for key in need):
+                return
+            self.steps.discard(k)
+            got = [(kind, j, self.samples.pop((kind, j))) for kind, j in need if (kind, j) in self.samples]
+            yield k, [(kind, j, v) for kind, j, v in got if v is not None]
+            for key in [key for key in self.samples if key[1] < k - 1000]:
+                del self.samples[key]        # left over from a step that was given up
+
+    def clear(self) -> None:
+        self.samples.clear()
+        self.steps.clear()

@@ -19,6 +19,18 @@ Topics and their meaning (README.md has the full graph):
                                  message (name "<vessel>/<field>", position): the true state at t_k,
                                  the true disturbance d(t_k) and the wrench the actuators applied
                                  (TRUTH_FIELDS); published while anything subscribes (a recorder)
+With sensors (a scenario's `sensors: rtk | standalone`), instead of <vessel>/odom, each sample
+on its own topic, stamped with the time it was measured (frames per REP-103/105):
+  <vessel>/gnss/fix              sensor_msgs/NavSatFix      the fix, on the tangent plane at the
+                                                             scenario's datum; covariance diagonal, ENU
+  <vessel>/heading               sensor_msgs/Imu            orientation only (angular velocity's covariance[0] = -1)
+  <vessel>/imu                   sensor_msgs/Imu            the gyro's yaw rate only (orientation's covariance[0] = -1)
+  <vessel>/velocity              geometry_msgs/TwistWithCovarianceStamped  frame `map` (GNSS, world)
+                                                             or <vessel>/base_link (a DVL, body)
+A sample that dropped out comes as a marker at its stamp: a NavSatFix with status
+STATUS_NO_FIX, an Imu or a twist whose covariance's first element is -1 ("not provided").
+The gyro samples every step with no latency: its messages open each controller's step.
+  <vessel>/odom/filtered         nav_msgs/Odometry          the controller's estimate, with covariance
 The fleet interface (the `fleet` node, `run_scenario.sh --fleet`): many followers in one
 node, one message each way per step instead of one per vessel (fleet_states, fleet_commands):
   /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
@@ -33,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from .frames import quaternion_to_yaw, yaw_to_quaternion
+from .frames import enu_to_geodetic, geodetic_to_enu, quaternion_to_yaw, yaw_to_quaternion
 
 from . import cdr
 
@@ -223,3 +235,67 @@ def truth_of(data: bytes, vessels) -> tuple[int, np.ndarray, np.ndarray, np.ndar
     rows = np.asarray(values, float).reshape(len(vessels), len(TRUTH_FIELDS))
     s = len(STATE_COLUMNS)
     return stamp, rows[:, :s], rows[:, s:s + 3], rows[:, s + 3:]
+
+
+# --- sensors -------------------------------------------------------------------------------
+SENSOR_TOPICS = {"gnss": "gnss/fix", "heading": "heading", "gyro": "imu", "velocity": "velocity"}
+FILTERED_TOPIC = "odom/filtered"
+_NOT_PROVIDED = (-1.0,) + (0.0,) * 8
+
+
+def _diag3(var: float) -> tuple[float, ...]:
+    return (var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var)
+
+
+def sensor_sample(stamp_ns: int, vessel: str, kind: str, value, std: float, datum, velocity_frame: str) -> bytes:
+    """One sample of `kind` (usv_sim.core.sensors: gnss (x, y), heading (psi,), gyro (r,),
+    velocity (2,)) measured at stamp_ns, as its message; `std` its noise (covariances).
+    `value` None: the sample dropped out, and the message says so."""
+    var = float(std) ** 2
+    if kind == "gnss":
+        if value is None:        # STATUS_NO_FIX, COVARIANCE_TYPE_UNKNOWN
+            return cdr.navsatfix_bytes(stamp_ns, f"{vessel}/gnss", 0.0, 0.0, 0.0, (0.0,) * 9, status=-1, cov_type=0)
+        lat, lon = enu_to_geodetic(float(value[0]), float(value[1]), datum)
+        return cdr.navsatfix_bytes(stamp_ns, f"{vessel}/gnss", lat, lon, 0.0, (var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 0.0))
+    if kind == "heading":
+        q = (0.0, 0.0, 0.0, 1.0) if value is None else (0.0, 0.0, *yaw_to_quaternion(float(value[0])))
+        return cdr.imu_bytes(stamp_ns, f"{vessel}/base_link", q, _NOT_PROVIDED if value is None else _diag3(var),
+                             (0.0, 0.0, 0.0), _NOT_PROVIDED)
+    if kind == "gyro":
+        w = (0.0, 0.0, 0.0 if value is None else float(value[0]))
+        return cdr.imu_bytes(stamp_ns, f"{vessel}/base_link", (0.0, 0.0, 0.0, 1.0), _NOT_PROVIDED,
+                             w, _NOT_PROVIDED if value is None else _diag3(var))
+    frame = WORLD_FRAME if velocity_frame == "world" else f"{vessel}/base_link"
+    cov = np.zeros(36)
+    cov[0], cov[7] = (-1.0, 0.0) if value is None else (var, var)
+    lin = (0.0, 0.0, 0.0) if value is None else (float(value[0]), float(value[1]), 0.0)
+    return cdr.twist_cov_bytes(stamp_ns, frame, lin, (0.0, 0.0, 0.0), cov)
+
+
+def sensor_sample_of(kind: str, data: bytes, datum) -> tuple[int, tuple[float, ...] | None]:
+    """(stamp [ns], value, or None for a sample that dropped out) of sensor_sample();
+    ValueError if it is not such a message."""
+    if kind == "gnss":
+        stamp, status, lat, lon, _ = cdr.read_navsatfix(data)
+        return stamp, (None if status < 0 else geodetic_to_enu(lat, lon, datum))
+    if kind in ("heading", "gyro"):
+        stamp, q, qc0, w, wc0 = cdr.read_imu(data)
+        if kind == "heading":
+            return stamp, (None if qc0 == -1.0 else (quaternion_to_yaw(q[2], q[3]),))
+        return stamp, (None if wc0 == -1.0 else (w[2],))
+    stamp, _, lin, _, c0 = cdr.read_twist_cov(data)
+    return stamp, (None if c0 == -1.0 else (lin[0], lin[1]))
+
+
+def filtered_odometry(stamp_ns: int, vessel: str, state, cov6) -> bytes:
+    """An estimate (x, y, psi, u, v, r) with its 6x6 covariance as nav_msgs/Odometry: pose
+    (x, y, yaw) and twist (u, v, yaw rate) covariances in their 6x6 slots (x y z rx ry rz)."""
+    x, y, psi, u, v, r = (float(c) for c in state)
+    c = np.asarray(cov6, float)
+    slot = [0, 1, 5]
+    pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
+    pose_cov[np.ix_(slot, slot)] = c[:3, :3]
+    twist_cov[np.ix_(slot, slot)] = c[3:, 3:]
+    qz, qw = yaw_to_quaternion(psi)
+    return cdr.odometry_cov_bytes(stamp_ns, WORLD_FRAME, f"{vessel}/base_link", (x, y, 0.0), (0.0, 0.0, qz, qw),
+                                  (u, v, 0.0), (0.0, 0.0, r), pose_cov.ravel(), twist_cov.ravel())

@@ -7,28 +7,41 @@ from __future__ import annotations
 
 import re
 
-from usv_transport.messages import TRUTH_TOPIC
+from usv_transport.messages import FILTERED_TOPIC, SENSOR_TOPICS, TRUTH_TOPIC
 
 VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
     "odom": "nav_msgs/msg/Odometry",
     "cmd_wrench": "geometry_msgs/msg/WrenchStamped", "desired_pose": "geometry_msgs/msg/PoseStamped",
     "control_terms": "sensor_msgs/msg/JointState",
 }
+# with sensors (not ideal), instead of odom: the gyro (every step), the estimate, and the other samples
+SENSED_TOPICS = {SENSOR_TOPICS["gyro"]: "sensor_msgs/msg/Imu", FILTERED_TOPIC: "nav_msgs/msg/Odometry"}
+SAMPLE_TOPICS = {SENSOR_TOPICS["gnss"]: "sensor_msgs/msg/NavSatFix", SENSOR_TOPICS["heading"]: "sensor_msgs/msg/Imu",
+                 SENSOR_TOPICS["velocity"]: "geometry_msgs/msg/TwistWithCovarianceStamped"}
 LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory",
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}
 # Topics only the recorder reads: their publishers send them only while subscribed
 # (docs/performance.md, "What was tried and rejected"); the rest of the per-step topics also reach a node.
-DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose"
+DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose|/.+/odom/filtered"
 
 
 def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
     """(topic -> type for everything the graph publishes, the per-step topics among them)."""
     topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
               TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
+    sensed = not scenario.sensors.ideal
+    vessel_topics = dict(VESSEL_TOPICS)
+    if sensed:
+        del vessel_topics["odom"]
+        vessel_topics.update(SENSED_TOPICS)
+    samples = set()
     for v in scenario.vessels:
-        topics.update({f"/{v.name}/{t}": ty for t, ty in VESSEL_TOPICS.items()})
+        topics.update({f"/{v.name}/{t}": ty for t, ty in vessel_topics.items()})
+        if sensed:
+            topics.update({f"/{v.name}/{t}": ty for t, ty in SAMPLE_TOPICS.items()})
+            samples |= {f"/{v.name}/{t}" for t in SAMPLE_TOPICS}
     topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})
-    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed")}
+    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed") and t not in samples}
     return topics, per_step
 
 

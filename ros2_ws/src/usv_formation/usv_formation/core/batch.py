@@ -14,11 +14,9 @@ import dataclasses
 
 import numpy as np
 
-from usv_sim.core.disturbance import FleetDisturbance
 from usv_sim.core.metrics import MetricsAccumulator, formation_errors
-from usv_sim.core.plant import FleetPlant
 from usv_sim.core.scenario import Scenario
-from usv_sim.core.world import plant_parts
+from usv_sim.core.world import build_plant, build_sensors, plant_parts
 
 from .dssmc import ARRAY_MATH
 from .formation import Formation
@@ -29,20 +27,15 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
     use_lvtd = scenario.lvtd if lvtd is None else lvtd
     R, V = len(seeds), len(scenario.vessels)
     parts = [plant_parts(dataclasses.replace(scenario, seed=int(s))) for s in seeds]
-    names = [f"{r}:{v.name}" for r in range(R) for v in scenario.vessels]
-    plant = FleetPlant(names=names, x0=np.concatenate([p[0] for p in parts]),
-                       params=[prm for p in parts for prm in p[1]],
-                       limits=[v.limits for _ in range(R) for v in scenario.vessels],
-                       disturbance=FleetDisturbance([spec for p in parts for spec in p[2]]),
-                       dt=scenario.control_period, substeps=scenario.plant_substeps,
-                       noise=scenario.noise, noise_seed=[p[3] for p in parts], current=scenario.current,
-                       wind=scenario.wind, wind_seed=[p[4] for p in parts])
+    plant = build_plant(scenario, parts)
+    sensors = build_sensors(scenario, parts)
+    names = plant.names
     formation = Formation(scenario, use_lvtd, ARRAY_MATH)
     offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator(names, [v.role for _ in range(R) for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
     for k in range(scenario.steps):
-        measured = plant.measure().reshape(R, V, 6)
+        measured = plant.measure().reshape(R, V, 6) if sensors is None else sensors.step(k, plant.x)
         x = plant.x.reshape(R, V, 6)
         out = formation.step(k, measured)
         err = np.hypot(x[:, :, 0] - out.desired[:, :, 0], x[:, :, 1] - out.desired[:, :, 1])

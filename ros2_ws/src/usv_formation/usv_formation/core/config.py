@@ -14,6 +14,7 @@ from usv_sim.core.strict_yaml import Reader
 
 from .dssmc import GAIN_MAX, ControllerConfig, Gains
 
+ESTIMATORS = ("none", "ekf")
 GAIN_FIELDS = {f.name: f.metadata for f in fields(Gains)}     # name -> {"unit", "positive"}
 
 
@@ -49,6 +50,10 @@ class ControllerSections:
             "anti_windup": rc.boolean("anti_windup", d.anti_windup),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
+            # estimator.py: what stands between the sensors and the law (none with sensors: ideal)
+            "estimator": rc.string("estimator", "none", choices=ESTIMATORS),
+            "estimator_disturbance_rate": rc.vector("estimator_disturbance_rate", 3, [3.0, 1.0, 3.0], lo=0.0,
+                                                    lo_strict=True, hi=1e4),
         }
         rc.done()
         if out["lvtd_rr"] * control_period >= 1.0:

@@ -14,10 +14,12 @@ from typing import NamedTuple
 import numpy as np
 
 from usv_sim.core.scenario import Scenario, VesselSpec
-from usv_transport.frames import PSI, heading_roundtrip
+from usv_sim.core.sensors import Delivery
+from usv_transport.frames import PSI, heading_roundtrip, samples_as_received
 
 from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .dssmc_native import NativeDSSMCController, native_lib
+from .estimator import make_estimator
 from .geometry import LeaderState, Reference, follower_reference, leader_state
 from .paths import Circle, Lemniscate, Line, Waypoints
 
@@ -115,7 +117,10 @@ class Formation:
     `measured` holds every vessel's measured state, in the scenario's vessel order:
     shape (V, 6) for one run, (R, V, 6) for a batch of R runs (`xp=ARRAY_MATH`).  A
     controller receives a state as odometry carries it, so each heading goes through a
-    quaternion (usv_transport.frames), exactly as over ROS.
+    quaternion (usv_transport.frames), exactly as over ROS.  With sensors (not ideal),
+    `measured` is instead the step's Delivery of sensor samples (usv_sim.core.sensors;
+    a batch's rows in run-major order, as the plant's), received as over ROS, and each
+    steered vessel's estimator (estimator.py) turns it into the state its law uses.
 
     `followers`: the names of the followers steered here (default: all);
     `with_leader=False`: the leader is steered elsewhere (the fleet node beside a
@@ -132,6 +137,10 @@ class Formation:
         # the rows of the outputs: the leader's first (if steered here), then the followers'
         self.rows = ([0] if with_leader else []) + self.follower_rows
         self.dt = scenario.control_period
+        self.scenario, self.V = scenario, len(names)
+        self.scalar = xp is SCALAR_MATH
+        self.estimators = None       # per steered vessel, in the order of `rows`; made at the first step
+        self.estimate = None         # the last step's estimates, shaped as `measured`
 
     @property
     def controllers(self) -> list:
@@ -148,7 +157,10 @@ class Formation:
         `leader`: the leader's state as received (needed, and only allowed, when the
         leader is steered elsewhere).
         """
-        received = _as_received(np.asarray(measured, float))
+        if isinstance(measured, Delivery):
+            received = self._estimate(k, measured)
+        else:
+            received = _as_received(np.asarray(measured, float))
         tau, desired = [], []
         if self.leader is not None:
             if leader is not None:
@@ -165,7 +177,25 @@ class Formation:
             tau.append(tau_i)
             desired.append((ref.x, ref.y))
         runs = received.shape[0] if received.ndim == 3 else None
-        return FormationStep(_stack(tau, runs), _stack(desired, runs), leader if self.leader else None)
+        out = FormationStep(_stack(tau, runs), _stack(desired, runs), leader if self.leader else None)
+        if self.estimators is not None:
+            for j, est in enumerate(self.estimators):
+                est.commanded(out.tau[..., j, :].reshape(-1, 2))
+        return out
+
+    def _estimate(self, k: int, delivery: Delivery) -> np.ndarray:
+        """Every steered vessel's estimate at step k from its samples: (V, 6) or (R, V, 6)."""
+        if self.estimators is None:
+            self._runs = delivery.n // self.V
+            self.estimators = [make_estimator(self.scenario, self.scenario.vessels[i], self._runs) for i in self.rows]
+        R = self._runs
+        samples = samples_as_received(delivery.samples, self.scenario.sensors.datum)
+        received = np.zeros((R, self.V, 6))
+        for est, i in zip(self.estimators, self.rows):
+            rows = Delivery(k, delivery.n, samples).rows(np.arange(i, delivery.n, self.V))
+            received[:, i] = est.step(k, rows)
+        self.estimate = received if self.scalar is False else received[0]
+        return self.estimate
 
 
 def _as_received(measured: np.ndarray) -> np.ndarray:

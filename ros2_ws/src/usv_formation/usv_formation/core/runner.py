@@ -1,7 +1,8 @@
 """Headless runner: a whole scenario through the pure core, no ROS.
 
 Per control step k (t_k = k h), in the same order as the ROS lock-step graph:
-  1. the plant's state is measured (noise);
+  1. the plant's state is measured (noise), or, with sensors, they sample it and deliver
+     what is due;
   2. Formation.step: the leader computes its command and shares its state (pose,
      velocity, acceleration; heading through a quaternion, as over ROS), then each
      follower computes its command from its state and the leader's;
@@ -16,7 +17,7 @@ import numpy as np
 from usv_sim.core.metrics import MetricsAccumulator, formation_errors
 from usv_sim.core.model import STATE_NAMES
 from usv_sim.core.scenario import Scenario
-from usv_sim.core.world import build_plant
+from usv_sim.core.world import build_plant, build_sensors
 
 from .formation import Formation
 
@@ -30,6 +31,7 @@ class RunResult:
     t: np.ndarray               # (K,) sample times [s]
     series: np.ndarray          # (K, n_vessels, len(SERIES)), columns named by SERIES
     metrics: dict
+    sensing: dict | None = None  # with sensors: "estimate" (K, V, 6), "gnss" (K, V, 2; NaN between fixes)
 
     def column(self, vessel: str, name: str) -> np.ndarray:
         i = [v.name for v in self.scenario.vessels].index(vessel)
@@ -40,6 +42,7 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
     """Run `steps` control periods (default: the scenario's duration)."""
     use_lvtd = scenario.lvtd if lvtd is None else lvtd
     plant = build_plant(scenario)
+    sensors = build_sensors(scenario)
     formation = Formation(scenario, use_lvtd)
     n, K = plant.n, scenario.steps if steps is None else steps
     log = np.zeros((K, n, len(SERIES)))
@@ -47,20 +50,26 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
     offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
+    sensing = None if sensors is None else {"estimate": np.zeros((K, n, 6)), "gnss": np.full((K, n, 2), np.nan)}
     for k in range(K):
         row = log[k]
-        measured = plant.measure()
+        measured = plant.measure() if sensors is None else sensors.step(k, plant.x)
         row[:, :6] = plant.x
         row[:, col["d_u"]:col["d_u"] + 3] = plant.true_disturbance()
         out = formation.step(k, measured)
         row[:, col["x_d"]:col["x_d"] + 2] = out.desired
+        if sensing is not None:
+            sensing["estimate"][k] = formation.estimate
+            if "gnss" in measured.samples:
+                j, mask, fix = measured.samples["gnss"]
+                sensing["gnss"][j] = np.where(mask[:, None], fix, np.nan)
         row[:, col["d_hat_u"]:col["d_hat_u"] + 3] = [c.d_hat for c in formation.controllers]
         row[:, col["tau_u"]:col["tau_u"] + 2] = plant.step(out.tau)
         row[:, col["err"]] = np.hypot(row[:, 0] - out.desired[:, 0], row[:, 1] - out.desired[:, 1])
         acc.add(row[:, col["err"]], row[:, col["tau_u"]:col["tau_u"] + 2],
                 formation_err=formation_errors(row[:, :6], offsets, out.desired[0]))
     return RunResult(scenario, use_lvtd, np.arange(K) * scenario.control_period, log,
-                     acc.result(scenario.name, use_lvtd))
+                     acc.result(scenario.name, use_lvtd), sensing)
 
 
 def write_timeseries_csv(result: RunResult, path) -> None:

@@ -7,6 +7,12 @@ it subscribes to `odom`, and per control step publishes `cmd_wrench` and
 (the observer's estimate d_hat, eq. (9), and the law's inner terms, in one message)
 when anything subscribes to it.
 
+With sensors (`sensors: rtk | standalone`), it subscribes instead to the vessel's sensor
+topics (messages.py); a step is complete when every sample due in it (by the sensors'
+rates and latencies) is in (usv_transport.lockstep.SensedSteps), and the vessel's estimator
+(core/estimator.py) turns them into the state the law uses, published as
+`odom/filtered` while anything subscribes.
+
 Steps are identified by their stamp (messages.StepClock).  The same step received
 twice (the simulator's retry) is answered again from a cache, bit for bit; a step
 older than the last one means the simulator restarted, and the controller resets
@@ -23,13 +29,17 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+import numpy as np
+
+from usv_sim.core.sensors import PACER, Delivery, due, timing
 from usv_transport import messages as msg
-from usv_transport.lockstep import StepAnswers
+from usv_transport.lockstep import SensedSteps, StepAnswers
 from usv_transport.node import DeclaredParameters, NodeSetupError, sched_policy, subscribe_decoded
 from usv_transport.qos import PUBLISH_QOS, STEP_QOS
 
 from ..core.config import GAIN_FIELDS, check_gain
 from ..core.dssmc import GAIN_MAX, TERM_NAMES
+from ..core.estimator import make_estimator
 from ..scenario import load_scenario
 
 
@@ -66,7 +76,11 @@ class ControllerNode(Node):
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
         self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", PUBLISH_QOS)
         self.terms_pub = self.create_publisher(JointState, "control_terms", PUBLISH_QOS)
-        subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
+        self.sensors = None if self.scenario.sensors.ideal else self.scenario.sensors
+        if self.sensors is None:
+            subscribe_decoded(self, Odometry, "odom", msg.odometry_of, self._on_odom, STEP_QOS)
+        else:
+            self._subscribe_sensors()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._readers: dict = {}                  # diagnostics publisher -> its matched subscriptions
         self.answers = StepAnswers(self._publish, self._restarted)    # cache: [(publisher, message)]
@@ -76,12 +90,62 @@ class ControllerNode(Node):
     def controller(self):
         raise NotImplementedError
 
-    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
-        """m: (stamp [ns], measured state) of this vessel's odom (messages.odometry_of)."""
+    def on_state(self, k: int, state: tuple[float, ...]) -> None:
+        """Step k's state (as measured on odom, or as estimated from the sensors), a step
+        to compute (a repeat was answered from the cache before this)."""
         raise NotImplementedError
+
+    def checks_steps(self) -> bool:
+        """Whether a repeated step is answered from the cache (lock-step), not computed."""
+        return self.lockstep
 
     def reset(self) -> None:
         self.controller.reset()
+        if self.sensors is not None:
+            self.estimator = make_estimator(self.scenario, self.vessel)
+            self.sensed.clear()
+
+    # --- the state: odometry, or sensors and the estimator ------------------------------
+    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
+        """m: (stamp [ns], measured state) of this vessel's odom (messages.odometry_of)."""
+        self._take_state(self.clock.step_of_ns(m[0]), lambda: m[1])
+
+    def _take_state(self, k: int, state_of) -> None:
+        """Step k: answered again from the cache if it is a repeat; else `state_of()` (after
+        a restart's reset) goes to the law."""
+        if self.checks_steps() and not self.answers.new_step(k):
+            return
+        self.on_state(k, state_of())
+
+    def _subscribe_sensors(self) -> None:
+        from geometry_msgs.msg import TwistWithCovarianceStamped
+        from sensor_msgs.msg import Imu, NavSatFix
+        types = {"gnss": NavSatFix, "heading": Imu, "gyro": Imu, "velocity": TwistWithCovarianceStamped}
+        datum = self.sensors.datum
+        self.estimator = make_estimator(self.scenario, self.vessel)
+        tim = timing(self.sensors, self.scenario.control_period)
+        self.sensed = SensedSteps(lambda k: due(tim, k), PACER)
+        for kind, topic in msg.SENSOR_TOPICS.items():
+            subscribe_decoded(self, types[kind], topic, lambda d, kind=kind: msg.sensor_sample_of(kind, d, datum),
+                              lambda m, kind=kind: self._on_sample(kind, *m), STEP_QOS)
+        self.filtered_pub = self.create_publisher(Odometry, msg.FILTERED_TOPIC, PUBLISH_QOS)
+
+    def _on_sample(self, kind: str, stamp_ns: int, value) -> None:
+        self.sensed.sample(kind, self.clock.step_of_ns(stamp_ns), value)
+        self._drain()
+
+    def _drain(self) -> None:
+        """Every complete step, in order: the estimator, then the law."""
+        for k, entries in list(self.sensed.ready(wait=self.lockstep)):
+            self._take_state(k, lambda k=k, entries=entries: self._estimate(k, entries))
+
+    def _estimate(self, k: int, entries) -> tuple[float, ...]:
+        delivery = Delivery(k, 1, {kind: (j, np.ones(1, bool), np.array([value], float)) for kind, j, value in entries})
+        state = tuple(self.estimator.step(k, delivery)[0].tolist())
+        if self.readers(self.filtered_pub, k):
+            self.filtered_pub.publish(msg.filtered_odometry(self.clock.ns(k), self.vessel.name, state,
+                                                            self.estimator.covariance()[0]))
+        return state
 
     def take_start_gains(self) -> None:
         """Gains given at start (`-p k1:=3`) over the scenario's, checked as at run time."""
@@ -118,6 +182,8 @@ class ControllerNode(Node):
             out.append((self.terms_pub, msg.control_terms(stamp, self.vessel.name, TERM_NAMES, (t[n] for n in TERM_NAMES))))
         self._publish(out)
         self.answers.answered(k, out)
+        if self.sensors is not None:
+            self.estimator.commanded(np.array([tau], float))
         self.last_answer_wall = time.monotonic()
 
     def readers(self, pub, k: int) -> int:

@@ -60,6 +60,9 @@ class FleetNode(Node):
         if not path:
             raise NodeSetupError("fleet: parameter 'scenario' (a YAML file) is required")
         s = self.scenario = load_scenario(path)
+        if not s.sensors.ideal:
+            raise NodeSetupError(f"fleet: {s.source} has sensors: {s.sensors.preset}; the fleet interface carries "
+                                 "exact states only (sensors: ideal): run per-vessel nodes (without --fleet)")
         self.lvtd = p.declare("lvtd", s.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
         self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
         leader_topic = p.declare("leader_state_topic", f"/{s.leader.name}/formation_state",

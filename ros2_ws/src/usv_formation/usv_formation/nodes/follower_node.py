@@ -98,13 +98,9 @@ class FollowerNode(ControllerNode):
             self.pairs.leader[k] = ls
             self._try_step(k)
 
-    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
-        stamp, state = m
-        k = self.clock.step_of_ns(stamp)
+    def on_state(self, k: int, state: tuple[float, ...]) -> None:
         if not self.lockstep:
             self._step_realtime(k, state)
-            return
-        if not self.answers.new_step(k):
             return
         self.pairs.own[k] = state
         self._try_step(k)

@@ -1,6 +1,6 @@
 """The leader node: tracks the reference path with its own DSSMC and shares its state.
 
-Per step (on `odom`): publishes `formation_state` first (the followers wait for it),
+Per step (on `odom`, or its sensors' step): publishes `formation_state` first (the followers wait for it),
 then `cmd_wrench`, `desired_pose` (its reference point, eq. 45/46), diagnostics and
 `leader_pose`.  Adapter over usv_formation.core.formation.LeaderControl.
 """
@@ -35,11 +35,10 @@ class LeaderNode(ControllerNode):
     def controller(self):
         return self.core.controller
 
-    def _on_odom(self, m: tuple[int, tuple[float, ...]]) -> None:
-        received, state = m
-        k = self.clock.step_of_ns(received)
-        if not self.answers.new_step(k):
-            return
+    def checks_steps(self) -> bool:
+        return True                      # the leader answers a repeat from its cache in real time too
+
+    def on_state(self, k: int, state: tuple[float, ...]) -> None:
         tau, ref, ls = self.core.step(self.clock.time(k), state)
         stamp = self.clock.ns(k)
         first = [(self.state_pub, msg.formation_state(stamp, self.vessel.name, ls))]

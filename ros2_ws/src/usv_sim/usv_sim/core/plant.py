@@ -23,6 +23,7 @@ from . import native
 from .actuator import ActuatorLimits, limit_command
 from .disturbance import FleetDisturbance
 from .model import PSI, STATE_NAMES, VesselParams, dynamics, rk4_step, stack_params
+from .waves import Sea, Waves
 from .wind import Gusts, Wind
 from .wind import loads as wind_loads
 
@@ -100,12 +101,13 @@ class FleetPlant:
                  dt: float, substeps: int = 1, noise: MeasurementNoise | None = None,
                  noise_seed: int | list[int] = 0, use_native: bool | None = None,
                  current: tuple[float, float] = (0.0, 0.0), wind: Wind | None = None,
-                 wind_seed: int | list[int] = 0):
+                 wind_seed: int | list[int] = 0, waves: Waves | None = None, wave_seed: int | list[int] = 0):
         """`noise_seed`: one seed, or one per group of vessels (a batch of runs: the vessels
         of run r are rows r V .. r V + V - 1, and their noise comes from seed r, exactly as
         a run of their own draws it).  `current`: the ocean current's velocity in the world
         frame [m/s]; the damping acts on the velocity relative to it (model.dynamics).  `wind`:
-        the wind (wind.py), its gusts seeded by `wind_seed` (one per group, as the noise)."""
+        the wind (wind.py), its gusts seeded by `wind_seed` (one per group, as the noise); `waves`:
+        the sea state (waves.py), its phases seeded by `wave_seed` (one per group)."""
         self._lib = None                     # the C kernel, once the inputs are in
         self.current = None if not any(current) else np.broadcast_to(np.asarray(current, float), (len(names), 2))
         self.names = list(names)
@@ -128,6 +130,10 @@ class FleetPlant:
         wind_seeds = self._groups(wind_seed, "wind")
         self._gusts = Gusts(self.wind, self.dt, wind_seeds) if self.wind is not None else None
         self._gust_rows = np.repeat(np.arange(len(wind_seeds)), self.n // len(wind_seeds))
+        self.waves = waves if waves is not None and waves.any() else None
+        wave_seeds = self._groups(wave_seed, "wave")
+        self._sea = Sea(self.waves, wave_seeds) if self.waves is not None else None
+        self._sea_rows = np.repeat(np.arange(len(wave_seeds)), self.n // len(wave_seeds))
         lib = _native_lib() if use_native is not False else None
         if use_native and lib is None:
             raise native.NativeBuildError("FleetPlant(use_native=True): the compiled kernel is switched off (USV_NATIVE)")
@@ -151,8 +157,8 @@ class FleetPlant:
         if self._lib is None:
             return
         if (self.disturbance.amplitude.shape[-1] > _MAX_C_SINUSOIDS or self.current is not None
-                or self.wind is not None):
-            self._lib = None         # the C step has no current or wind: the Python reference runs
+                or self.wind is not None or self.waves is not None):
+            self._lib = None         # the C step has no current, wind or waves: the Python reference runs
         else:
             self._setup_native()
 
@@ -173,7 +179,7 @@ class FleetPlant:
         self._c_K = self._c["amp"].shape[-1]
 
     def true_disturbance(self) -> np.ndarray:
-        """d(t_k) for every vessel, shape (n, 3): the disturbance, and the wind loads at x(t_k)."""
+        """d(t_k) for every vessel, shape (n, 3): the disturbance, and the wind and wave loads at x(t_k)."""
         if self._lib is None:
             return self._d(self.t, self.x)
         a = self._c_at
@@ -251,6 +257,8 @@ class FleetPlant:
         d = self.disturbance.value(t)
         if self.wind is not None:
             d = d + wind_loads(x, self._gusts.speed()[self._gust_rows], self.wind)
+        if self._sea is not None:
+            d = d + self._sea.loads(t, x, self._sea_rows)
         return d
 
     def _f(self, t, x):

@@ -25,6 +25,9 @@ from .actuator import ActuatorLimits
 from .disturbance import AxisDisturbance, DisturbanceSpec, Sinusoid
 from .model import PARAM_NAMES, VesselParams
 from .plant import MeasurementNoise
+from .sensors import KINDS as SENSOR_KINDS
+from .sensors import PACER, PRESETS, Sensor, SensorSuite
+from .waves import MAX_STEEPNESS, Waves
 from .wind import Wind
 from .strict_yaml import Reader, ScenarioError, check_number, read_yaml  # noqa: F401 (ScenarioError: re-exported)
 
@@ -68,6 +71,8 @@ class Scenario:
     band_m: float = 0.2             # settling band for the metrics [m]
     current: tuple[float, float] = (0.0, 0.0)   # ocean current, world frame [m/s] (environment.current)
     wind: Wind = Wind()                          # environment.wind
+    waves: Waves = Waves()                       # environment.waves
+    sensors: SensorSuite = SensorSuite()         # sensors (default: ideal, the paper's exact state)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -164,6 +169,82 @@ def _reference(rr: Reader) -> dict[str, Any]:
         ref["speed"] = rr.number("speed", 0.5, lo=0.0, lo_strict=True, hi=20.0)
     rr.done()
     return ref
+
+
+def _waves(rw: Reader) -> Waves:
+    d = Waves()
+    w = Waves(significant_height=rw.number("significant_height", 0.0, lo=0.0, hi=2.0),
+              peak_period=rw.number("peak_period", d.peak_period, lo=0.3, hi=25.0),
+              direction=rw.number("direction", 0.0, lo=-2 * math.pi, hi=2 * math.pi),
+              gamma=rw.number("gamma", d.gamma, lo=1.0, hi=7.0),
+              components=rw.integer("components", d.components, lo=1, hi=500),
+              length=rw.number("length", d.length, lo=0.0, lo_strict=True, hi=1e3),
+              beam=rw.number("beam", d.beam, lo=0.0, lo_strict=True, hi=1e3),
+              draft=rw.number("draft", d.draft, lo=0.0, lo_strict=True, hi=1e2))
+    steep = w.significant_height / w.peak_wavelength
+    if steep > MAX_STEEPNESS:
+        rw.fail(rw.here("significant_height"), f"{w.significant_height:g} m at peak_period {w.peak_period:g} s "
+                f"is a steepness H_s / lambda_p of {steep:.3f}: breaking waves, outside the spectrum's "
+                f"model (<= 1/7; a longer peak_period or a lower height)")
+    rw.done()
+    return w
+
+
+SENSOR_BOUNDS = {               # field: (lo, hi), the units of sensors.Sensor
+    "noise_std": (0.0, 100.0), "bias_std": (0.0, 100.0), "bias_walk": (0.0, 10.0),
+    "dropout_probability": (0.0, 1.0), "outage_s": (0.0, 1e6)}
+
+
+def _sensor(rs: Reader, base: Sensor, kind: str, dt: float, duration: float) -> Sensor:
+    rs.expect(("rate", "latency", "bias_time_constant", "frame", *SENSOR_BOUNDS))
+    vals = {f: rs.number(f, getattr(base, f), lo=lo, hi=hi) for f, (lo, hi) in SENSOR_BOUNDS.items()}
+    if vals["dropout_probability"] >= 1.0:
+        rs.fail(rs.here("dropout_probability"), f"must be in [0, 1), got {vals['dropout_probability']:g}")
+    rate = rs.number("rate", base.rate, lo=0.0, lo_strict=True, hi=1.0 / dt)
+    every = 1.0 / (rate * dt)
+    if abs(every - round(every)) > 1e-6:
+        rs.fail(rs.here("rate"), f"{rate:g} Hz must divide the control rate {1 / dt:g} Hz "
+                                 f"(a sample every whole number of control periods)")
+    latency = rs.number("latency", base.latency, lo=0.0, hi=duration)
+    if abs(latency / dt - round(latency / dt)) > 1e-6:
+        rs.fail(rs.here("latency"), f"{latency:g} s must be a whole number of control periods ({dt:g} s)")
+    tc = rs.number("bias_time_constant", base.bias_time_constant, lo=0.0, lo_strict=True, hi=1e7)
+    frame = rs.string("frame", base.frame, choices=("world", "body"))
+    rs.done()
+    return Sensor(rate=rate, latency=latency, bias_time_constant=tc, frame=frame, **vals)
+
+
+def _sensors(top: Reader, dt: float, duration: float) -> SensorSuite:
+    raw = top.raw("sensors", "ideal")
+    if isinstance(raw, str):
+        raw = {"preset": raw}
+    if not isinstance(raw, dict):
+        top.fail("sensors", f"must be a preset name ({', '.join(PRESETS)}) or a mapping, got {raw!r}")
+    rs = Reader(top.source, raw, "sensors")
+    preset = rs.string("preset", "ideal", choices=tuple(PRESETS))
+    suite = PRESETS[preset]
+    if preset == "ideal":
+        for kind in (*SENSOR_KINDS, "datum"):
+            if rs.has(kind):
+                rs.fail(rs.here(kind), "the ideal preset has no sensors to set (choose preset: rtk or standalone)")
+        rs.done()
+        return suite
+    parts = {}
+    for kind in SENSOR_KINDS:
+        if rs.has(kind):
+            parts[kind] = _sensor(rs.child(kind), suite.sensor(kind), kind, dt, duration)
+        else:
+            parts[kind] = _sensor(Reader(top.source, {}, rs.here(kind)), suite.sensor(kind), kind, dt, duration)
+    gyro = parts[PACER]
+    if abs(gyro.rate * dt - 1.0) > 1e-9 or gyro.latency != 0.0:
+        rs.fail(rs.here(PACER), f"rate must be the control rate ({1 / dt:g} Hz) and latency 0, got {gyro.rate:g} Hz "
+                                f"and {gyro.latency:g} s: the gyro's samples open each controller's step (an "
+                                "IMU's few milliseconds are below one control period)")
+    datum = rs.vector("datum", 2, list(suite.datum), lo=-180.0, hi=180.0)
+    if abs(datum[0]) > 85.0:
+        rs.fail(rs.here("datum"), f"latitude must be in [-85, 85] deg (a local tangent plane), got {datum[0]:g}")
+    rs.done()
+    return SensorSuite(preset=preset, datum=datum, **parts)
 
 
 class ControllerSections(Protocol):
@@ -283,7 +364,12 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
                 length=rw.number("length", d.length, lo=0.0, lo_strict=True, hi=1e3),
                 lateral_centroid=rw.number("lateral_centroid", d.lateral_centroid, lo=-1e3, hi=1e3))
     rw.done()
+    waves = _waves(renv.child("waves", {}))
     renv.done()
+    sensors = _sensors(top, dt, duration)
+    if not sensors.ideal and noise.any():
+        top.fail("noise", "is the exact state's white noise (sensors: ideal); with sensors: "
+                 f"{sensors.preset} give each sensor's noise_std under sensors instead")
 
     rdist = top.child("disturbance", {})
     random_phases = rdist.boolean("random_phases", False)
@@ -346,7 +432,8 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
     return Scenario(name=name, source=source, duration=duration, control_period=dt, plant_substeps=substeps,
                     seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
                     random_phases=random_phases, noise=noise, initial_spread=initial_spread, controller=controller,
-                    vessels=tuple(vessels), band_m=band, current=current, wind=wind)
+                    vessels=tuple(vessels), band_m=band, current=current, wind=wind,
+                    waves=waves, sensors=sensors)
 
 
 def _merge(base: Any, over: Any) -> Any:

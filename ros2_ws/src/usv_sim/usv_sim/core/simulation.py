@@ -15,7 +15,7 @@ import numpy as np
 from .lockstep import StepBarrier
 from .metrics import MetricsAccumulator, formation_errors, write_metrics
 from .scenario import Scenario
-from .world import build_plant
+from .world import build_plant, build_sensors
 
 
 @dataclass
@@ -33,6 +33,7 @@ class Simulation:
     def __init__(self, scenario: Scenario, barrier: StepBarrier, steps: int):
         self.scenario, self.barrier, self.steps = scenario, barrier, steps
         self.plant = build_plant(scenario)
+        self.sensors = build_sensors(scenario)       # None: the (noisy) exact state on odometry
         self.names = [v.name for v in scenario.vessels]
         self.acc = MetricsAccumulator(self.names, [v.role for v in scenario.vessels], scenario.control_period,
                                       scenario.band_m)
@@ -43,10 +44,13 @@ class Simulation:
     def done(self) -> bool:
         return self.barrier.k >= self.steps
 
-    def measured(self) -> np.ndarray:
-        """Step k's measurement; a retry of the step gets the same one (the same noise)."""
-        if self._measured_k != self.barrier.k:
-            self._measured, self._measured_k = self.plant.measure(), self.barrier.k
+    def measured(self):
+        """Step k's measurement (n, 6), or with sensors the samples it delivers (a
+        sensors.Delivery); a retry of the step gets the same one (the same noise)."""
+        k = self.barrier.k
+        if self._measured_k != k:
+            self._measured = self.plant.measure() if self.sensors is None else self.sensors.step(k, self.plant.x)
+            self._measured_k = k
         return self._measured
 
     def advance(self, missing: np.ndarray, now: float, truth: bool) -> StepRecord:

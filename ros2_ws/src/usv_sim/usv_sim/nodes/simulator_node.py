@@ -22,12 +22,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from sensor_msgs.msg import Imu, JointState, NavSatFix
 from std_msgs.msg import Bool, Int32MultiArray, UInt64
 
 from usv_sim.core.lockstep import StepBarrier
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.core.sensors import PACER
 from usv_sim.core.simulation import Simulation
 from usv_transport import messages as msg
 from usv_transport.node import (DeclaredParameters, NodeSetupError, new_extra_publishers, run_node, subscribe_decoded,
@@ -37,6 +39,7 @@ from usv_transport.qos import LATCHED, PUBLISH_QOS, STEP_QOS
 from .fleet_link import FleetLink
 
 WATCHDOG_PERIOD_S = 0.02
+SENSOR_TYPES = {"gnss": NavSatFix, "heading": Imu, "gyro": Imu, "velocity": TwistWithCovarianceStamped}
 
 
 class SimulatorNode(Node):
@@ -75,7 +78,14 @@ class SimulatorNode(Node):
                                    v["recorder_max_lag_steps"] if self.wait_for_recorder else None, self.realtime)
         self.sim = Simulation(s, self.barrier, self.steps)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
-        self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", PUBLISH_QOS) for nm in names]
+        # per vessel, what opens its step: its odometry, or with sensors its samples, each on
+        # its own topic, the gyro's every step (messages.py)
+        if self.sim.sensors is None:
+            self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", PUBLISH_QOS) for nm in names]
+        else:
+            self.sensor_pubs = [{kind: self.create_publisher(SENSOR_TYPES[kind], f"/{nm}/{topic}", PUBLISH_QOS)
+                                 for kind, topic in msg.SENSOR_TOPICS.items()} for nm in names]
+            self.odom_pubs = [pubs[PACER] for pubs in self.sensor_pubs]
         # for a recorder: one message per step for the whole fleet, not three per vessel
         self.truth_pub = self.create_publisher(JointState, msg.TRUTH_TOPIC, PUBLISH_QOS)
         self.truth_names = msg.truth_names(names)
@@ -139,11 +149,24 @@ class SimulatorNode(Node):
         if k % self.clock_every == 0:
             self.clock_pub.publish(ClockMsg(clock=self.clock.stamp(k)))
         measured = self.sim.measured()
-        for i in vessels:
-            if self.odom_pubs[i].get_subscription_count():
-                self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
-        self.fleet.publish(k, measured, vessels)
+        if self.sim.sensors is not None:
+            for i in vessels:
+                self._publish_samples(i, measured)
+        else:
+            for i in vessels:
+                if self.odom_pubs[i].get_subscription_count():
+                    self.odom_pubs[i].publish(msg.odometry(stamp, self.names[i], measured[i]))
+            self.fleet.publish(k, measured, vessels)
         self.barrier.published(time.monotonic())
+
+    def _publish_samples(self, i: int, delivery) -> None:
+        """Vessel i's samples of this step, each stamped when it was measured (a dropped one as
+        its marker), the gyro's last: it opens the controller's step."""
+        suite = self.scenario.sensors
+        for kind, (j, mask, values) in sorted(delivery.samples.items(), key=lambda kv: kv[0] == PACER):
+            self.sensor_pubs[i][kind].publish(msg.sensor_sample(
+                self.clock.ns(j), self.names[i], kind, values[i] if mask[i] else None, suite.sensor(kind).noise_std,
+                suite.datum, suite.velocity.frame))
 
     def _maybe_advance(self) -> None:
         missing = self.barrier.ready_to_step(time.monotonic())
@@ -218,7 +241,7 @@ class SimulatorNode(Node):
             elif now - self._last_progress >= 5.0:      # say what it waits for, every 5 s
                 self._last_progress = now
                 self.get_logger().info("waiting for the controllers of " + ", ".join(np.array(self.names)[~ready])
-                                       + f" (their odom subscription and cmd_wrench publisher; at most "
+                                       + f" (their odom or gyro subscription and cmd_wrench publisher; at most "
                                        f"{self.startup_timeout:g} s)")
             return
         if self.phase != "running":
@@ -265,7 +288,8 @@ class SimulatorNode(Node):
             self.get_logger().info(self.sim.done_line(metrics, wall))
         self.done_pub.publish(UInt64(data=self.barrier.k))
         # let every subscriber (a recorder) acknowledge what was published before we exit
-        if not wait_for_acks([self.done_pub, self.fleet.pub, *self.odom_pubs, self.truth_pub, self.missed_pub,
+        sensor_pubs = [p for pubs in getattr(self, "sensor_pubs", []) for p in pubs.values() if p not in self.odom_pubs]
+        if not wait_for_acks([self.done_pub, self.fleet.pub, *self.odom_pubs, *sensor_pubs, self.truth_pub, self.missed_pub,
                               self.clock_pub], 3.0):
             self.get_logger().warning("not every subscriber acknowledged the last messages")
         self.done_future.set_result(exit_code)
