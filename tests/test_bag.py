@@ -534,14 +534,10 @@ def test_replay_waits_for_its_subscriber_and_has_help(repo, recorded):
     assert len(got) == 150
 
 
-def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_them(tmp_path, circle_path):
-    """sensors: standalone with the EKF: the bag holds every fix (NavSatFix at the scenario's
-    datum, stamped when measured) and every step's filtered odometry with covariance; decoded
-    independently they are the headless run's samples and estimates, and analyze gives the live
-    metrics."""
-    from usv_transport.frames import geodetic_to_enu
+def _record_sensed(tmp_path, circle_path, duration: float, preset: str):
+    """Case 1 with `preset` sensors and the EKF, recorded, every node in one process."""
     scen = tmp_path / "sensed.yaml"
-    scen.write_text(f"base: {circle_path}\nduration: 2.0\nsensors: standalone\ncontroller: {{estimator: ekf}}\n")
+    scen.write_text(f"base: {circle_path}\nduration: {duration}\nsensors: {preset}\ncontroller: {{estimator: ekf}}\n")
     bag = tmp_path / "run.mcap"
 
     def recorder(ctx):
@@ -550,6 +546,16 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     with private_domain() as domain:
         assert run_graph(scen, domain, tmp_path / "metrics.json", sim_params={"wait_for_recorder": True},
                          extra_nodes=recorder) == 0
+    return scen, bag
+
+
+def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_them(tmp_path, circle_path):
+    """sensors: standalone with the EKF: the bag holds every fix (NavSatFix at the scenario's
+    datum, stamped when measured) and every step's filtered odometry with covariance; decoded
+    independently they are the headless run's samples and estimates, and analyze gives the live
+    metrics."""
+    from usv_transport.frames import geodetic_to_enu
+    scen, bag = _record_sensed(tmp_path, circle_path, 2.0, "standalone")
     s = load_scenario(scen)
     headless = run_headless(s)
     names = [v.name for v in s.vessels]
@@ -577,3 +583,16 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     ref[..., 2] = np.arctan2(np.sin(ref[..., 2]), np.cos(ref[..., 2]))
     np.testing.assert_allclose(est, ref, rtol=0, atol=1e-12)
     assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)
+
+
+def test_analyze_draws_the_sensing_figure_from_a_sensed_bag(tmp_path, circle_path):
+    """load_run reads odom/filtered and gnss/fix; the figures include sensing.png."""
+    from usv_formation.analyze import figures
+    scen, bag = _record_sensed(tmp_path, circle_path, 1.0, "rtk")
+    run = load_run(bag)
+    h = run_headless(load_scenario(scen))
+    np.testing.assert_allclose(run.estimate[:, :, :2], h.sensing["estimate"][:, :, :2], rtol=0, atol=1e-12)
+    has = np.isfinite(h.sensing["gnss"][:, :, 0])
+    assert has.sum() == 3 * 10 and np.array_equal(np.isfinite(run.fixes[:, :, 0]), has)
+    paths = figures(run, tmp_path)
+    assert tmp_path / "sensing.png" in paths

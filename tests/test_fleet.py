@@ -163,3 +163,23 @@ def test_a_second_fleet_node_claiming_a_vessel_is_reported(tmp_path, line_path):
     claims = ros["fleet_conflicts"]["follower_1"]
     assert list(ros["fleet_conflicts"]) == ["follower_1"] and len(claims) == 2
     assert all(c.startswith("/fleet ") for c in claims) and claims[0] != claims[1]
+
+
+def test_the_fleet_interface_refuses_sensors(tmp_path, line_path, repo):
+    """The fleet messages carry exact states: with sensors the fleet node and the launcher's
+    --fleet say so in one line (exit 2) instead of steering on the wrong input."""
+    import subprocess
+    from usv_transport.node import NodeSetupError
+    p = tmp_path / "sensed.yaml"
+    p.write_text(f"base: {line_path}\nsensors: rtk\n")
+    ctx = Context()
+    with private_domain() as domain:
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            with pytest.raises(NodeSetupError, match="sensors: rtk; the fleet interface carries exact states"):
+                FleetNode(context=ctx, parameter_overrides=[Parameter("scenario", value=str(p))])
+        finally:
+            rclpy.shutdown(context=ctx)
+    r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), str(p), "--fleet", "--no-record", "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--fleet: " in r.stderr and "run without --fleet" in r.stderr, r.stderr

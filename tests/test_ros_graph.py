@@ -99,3 +99,18 @@ def test_sensors_through_the_graph_equal_the_headless_run(tmp_path, circle_path,
                  f"0.2, outage_s: 0.2}}}}\ncontroller: {{estimator: {estimator}}}\n")
     ros = run_in_process(p, tmp_path)
     assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)
+
+
+def test_sensors_in_real_time_steer_on_what_has_arrived(tmp_path, circle_path):
+    """Real time (controllers `lockstep: false`, the simulator on the wall clock at 2x): each
+    controller steps on its gyro, with the samples that are in, and the formation moves
+    under its estimates (no lock-step equality to ask for: wall-clock timing decides)."""
+    p = tmp_path / "rt.yaml"
+    p.write_text(f"base: {circle_path}\nduration: 3.0\nsensors: rtk\ncontroller: {{estimator: ekf}}\n")
+    with private_domain() as domain:
+        code = run_graph(p, domain, tmp_path / "metrics.json", sim_params={"realtime": True, "rate": 2.0},
+                         controller_params={"lockstep": False})
+    assert code == 0
+    ros = json.loads((tmp_path / "metrics.json").read_text())
+    for name, v in ros["vessels"].items():
+        assert v["max_abs_tau_u"] > 0.0 and v["final_error_m"] < 10.0, (name, v)

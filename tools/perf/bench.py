@@ -8,6 +8,10 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   lockstep_multiprocess_rtf    the ROS graph, one process per node (scripts/run_scenario.sh), recorded
                                (lockstep_multiprocess_unrecorded_events_rtf_*: each case once more,
                                not recorded)
+  sensed_*                     with `sensors: rtk` and the EKF in every controller (docs/sensing.md):
+                               sensed_headless_rtf_* and sensed_lockstep_multiprocess_rtf_* (recorded),
+                               and sensed_rtf_ratio_*, that real-time factor over the paper mode's
+                               lockstep_multiprocess_events_rtf_* of the same bench run
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -94,10 +98,12 @@ WAYS = (("", "one process each", {"transport": "shm"}), ("_udp", "one process ea
         ("_grouped", "in one process", {"group": True}), ("_fleet", "one fleet node", {"fleet": True}))
 
 
-def short_scenario(repo: Path, case: str, duration: float, tmp: Path) -> Path:
-    """A scenario file in `tmp`: the paper case `case` (scenarios/<case>.yaml) cut to `duration` s."""
-    p = tmp / f"{case}_{duration:g}.yaml"
-    p.write_text(f"base: {repo / 'scenarios' / (case + '.yaml')}\nduration: {duration}\n")
+def short_scenario(repo: Path, case: str, duration: float, tmp: Path, sensed: bool = False) -> Path:
+    """A scenario file in `tmp`: the paper case `case` (scenarios/<case>.yaml) cut to `duration` s
+    (`sensed`: with RTK sensors and the EKF)."""
+    p = tmp / f"{case}_{duration:g}{'_sensed' if sensed else ''}.yaml"
+    extra = "sensors: rtk\ncontroller: {estimator: ekf}\n" if sensed else ""
+    p.write_text(f"base: {repo / 'scenarios' / (case + '.yaml')}\nduration: {duration}\n{extra}")
     return p
 
 
@@ -349,6 +355,14 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             key = f"lockstep_multiprocess_unrecorded_events_rtf_{case}"
             print(f"  {case}: multi-process (events), not recorded ...", file=sys.stderr, flush=True)
             res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, record=False, tag="_norec")
+            sensed = short_scenario(repo, case, duration, tmp, sensed=True)
+            print(f"  {case}: RTK sensors and the EKF, headless and multi-process (recorded) ...", file=sys.stderr,
+                  flush=True)
+            res[f"sensed_headless_rtf_{case}"] = headless_rtf(sensed, "on")
+            key = f"sensed_lockstep_multiprocess_rtf_{case}"
+            res[key] = attempts(key, multiprocess_rtf, repo, sensed, tmp, tag="_sensed")
+            paper = res[f"lockstep_multiprocess_events_rtf_{case}"]
+            res[f"sensed_rtf_ratio_{case}"] = res[key] / paper if res[key] and paper else None
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -453,6 +467,9 @@ def report(res: dict, duration: float) -> str:
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
             ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
+    rows += [("headless, RTK sensors and the EKF", "sensed_headless_rtf_{}"),
+             ("multi-process, recorded, RTK sensors and the EKF", "sensed_lockstep_multiprocess_rtf_{}"),
+             ("  its ratio to the paper mode's", "sensed_rtf_ratio_{}")]
     for label, key in rows:
         lines.append(f"{label:<46}{cell(key.format(CASES[0])):>17} {cell(key.format(CASES[1])):>18}")
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "

@@ -8,7 +8,9 @@ Reads a recorded run without a live ROS graph and
   * draws the paper's figures as PNG: trajectories (Fig. 2/7), states against
     desired (Fig. 3/8), observer estimate against true disturbance (Fig. 4/9),
     surge force and yaw moment (Fig. 5/10) and, with --compare, the position error
-    of the two runs (Fig. 6/11; e.g. with and without LVTD).
+    of the two runs (Fig. 6/11; e.g. with and without LVTD); with sensors, the
+    estimate's and the GNSS fixes' errors against the truth (`odom/filtered`,
+    `gnss/fix`: sensing.png).
 A truncated or damaged bag, or the bag of a run that stopped early (Ctrl-C), is analyzed
 as far as it goes, with a warning and exit code 4.
 A split bag (`run_scenario.sh --split-bag`) is given by the name it was recorded as,
@@ -26,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from usv_sim.core.metrics import MetricsAccumulator, formation_errors, summary_table, write_metrics
+from usv_transport.frames import geodetic_to_enu
 from usv_transport.messages import TRUTH_TOPIC, truth_of
 
 from .bag.reader import BagContents, BagError, read_bag
@@ -50,6 +53,8 @@ class Run:
     d_hat: np.ndarray        # (K, n, 3)
     missed: np.ndarray       # (K, n) bool
     virtual: np.ndarray      # (K, n, 2) alpha_u, alpha_v
+    estimate: np.ndarray     # (K, n, 6) odom/filtered (NaN: none recorded)
+    fixes: np.ndarray        # (K, n, 2) gnss/fix in the world frame, at the step measured (NaN: none)
 
     @property
     def names(self) -> list[str]:
@@ -94,6 +99,18 @@ def load_run(path) -> Run:
             if k < K and D_HAT[-1] in m.name:
                 d_hat[k, i] = [m.position[m.name.index(name)] for name in D_HAT]
                 virtual[k, i] = [m.position[m.name.index(name)] for name in VIRTUAL]
+    estimate = np.full((K, n, 6), np.nan)
+    fixes = np.full((K, n, 2), np.nan)
+    datum = info.get("datum")
+    for i, nm in enumerate(names):
+        for k, m in steps(f"/{nm}/odom/filtered"):
+            if k < K:
+                q = m.pose.pose.orientation
+                estimate[k, i] = (m.pose.pose.position.x, m.pose.pose.position.y, 2.0 * np.arctan2(q.z, q.w),
+                                  m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z)
+        for k, m in (steps(f"/{nm}/gnss/fix") if datum else ()):
+            if k < K and m.status.status >= 0:
+                fixes[k, i] = geodetic_to_enu(m.latitude, m.longitude, tuple(datum))
     if "/simulator/missed" in bag.topics:
         for _, m in bag.decoded("/simulator/missed"):
             k, idx = m.data[0], list(m.data[1:])
@@ -101,7 +118,7 @@ def load_run(path) -> Run:
                 missed[k, idx] = True
     state[:, :, 2] = np.unwrap(state[:, :, 2], axis=0) if np.isfinite(state[:, :, 2]).all() else state[:, :, 2]
     return Run(info, bag, np.arange(K) * info["control_period_s"], state, desired, tau, d_true, d_hat, missed,
-               virtual)
+               virtual, estimate, fixes)
 
 
 def held_desired(run: Run) -> np.ndarray:
@@ -207,23 +224,42 @@ def figures(run: Run, out: Path, other: Run | None = None) -> list[Path]:
     fig.suptitle(f"Surge force and yaw moment: {label}")
     save(fig, "commands.png")
 
-    # Fig. 6/11: position error comparison
-    if other is not None:
+    def per_vessel(draw, ylabel: str, title: str, name: str) -> None:
+        """One log-scale panel per vessel: draw(ax, i, vessel name) plots into it."""
         fig, axes = plt.subplots(len(run.names), 1, figsize=(10, 2.4 * len(run.names)), sharex=True, squeeze=False)
-        e1, e2 = position_error(run), position_error(other)
-        olabel = f"LVTD {'on' if other.info['lvtd'] else 'off'}"
         for i, (ax, nm) in enumerate(zip(axes[:, 0], run.names)):
-            ax.plot(run.t, e1[:, i], lw=1, label=f"LVTD {'on' if run.info['lvtd'] else 'off'}")
-            if nm in other.names:
-                ax.plot(other.t, e2[:, other.names.index(nm)], lw=1, label=olabel)
-            ax.axhline(run.info["band_m"], color="grey", ls=":", lw=0.8)
-            ax.set_ylabel(f"{nm} error [m]")
+            draw(ax, i, nm)
+            ax.set_ylabel(ylabel.format(nm))
             ax.set_yscale("log")
             ax.grid(alpha=0.3)
         axes[0, 0].legend(fontsize=7)
         axes[-1, 0].set_xlabel("t [s]")
-        fig.suptitle(f"Position error, eq. (7): {run.info['scenario']}")
-        save(fig, "position_error_comparison.png")
+        fig.suptitle(title)
+        save(fig, name)
+
+    # with sensors: the estimate and the fixes against the truth
+    if np.isfinite(run.estimate[:, :, 0]).any():
+        def sensing(ax, i, nm):
+            has = np.isfinite(run.fixes[:, i, 0])
+            ax.plot(run.t[has], np.linalg.norm(run.fixes[has, i] - run.state[has, i, :2], axis=1), ".", ms=2,
+                    color="C3", label="GNSS fix error")
+            ax.plot(run.t, np.linalg.norm(run.estimate[:, i, :2] - run.state[:, i, :2], axis=1), lw=1, color="C0",
+                    label="estimate error (odom/filtered)")
+        per_vessel(sensing, "{} [m]", f"Position error of the estimate and of the raw fixes against the truth: {label}",
+                   "sensing.png")
+
+    # Fig. 6/11: position error comparison
+    if other is not None:
+        e1, e2 = position_error(run), position_error(other)
+        olabel = f"LVTD {'on' if other.info['lvtd'] else 'off'}"
+
+        def comparison(ax, i, nm):
+            ax.plot(run.t, e1[:, i], lw=1, label=f"LVTD {'on' if run.info['lvtd'] else 'off'}")
+            if nm in other.names:
+                ax.plot(other.t, e2[:, other.names.index(nm)], lw=1, label=olabel)
+            ax.axhline(run.info["band_m"], color="grey", ls=":", lw=0.8)
+        per_vessel(comparison, "{} error [m]", f"Position error, eq. (7): {run.info['scenario']}",
+                   "position_error_comparison.png")
     return paths
 
 

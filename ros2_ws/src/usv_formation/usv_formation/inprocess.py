@@ -35,13 +35,14 @@ def _params(d: dict) -> list[Parameter]:
 def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | None = None,
               executor: str = "events", followers: list[str] | None = None,
               sim_params: dict | None = None, extra_nodes=None, fleet: bool = False,
-              fleet_leader: bool = False) -> int:
+              fleet_leader: bool = False, controller_params: dict | None = None) -> int:
     """Run the graph to the end; returns the simulator's exit code.
 
     `followers` limits which followers run (default: all), `fleet` steers them with
     one fleet node instead of one follower node each (`fleet_leader`: the leader too,
     and no leader node), `sim_params` adds simulator
-    parameters, `extra_nodes(context)` may return more nodes (a recorder).
+    parameters and `controller_params` the controllers' (`lockstep: False` with a real-time
+    simulator), `extra_nodes(context)` may return more nodes (a recorder).
     """
     scenario = load_scenario(scenario_path)
     names = [v.name for v in scenario.followers] if followers is None else followers
@@ -49,6 +50,7 @@ def run_graph(scenario_path, domain_id: int, metrics_path=None, lvtd: bool | Non
     if lvtd is not None:
         ctl["lvtd"] = lvtd
     sim = {**ctl, "progress_period_s": 0.0, **(sim_params or {})}
+    ctl.update(controller_params or {})
     if metrics_path:
         sim["metrics_path"] = str(metrics_path)
     ctx = Context()

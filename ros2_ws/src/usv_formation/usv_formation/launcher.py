@@ -418,6 +418,10 @@ def launch(o: Options, t: Tuning) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if o.fleet and not scenario.sensors.ideal:
+        print(f"error: --fleet: {o.scenario} has sensors: {scenario.sensors.preset}; the fleet interface carries "
+              "exact states only (sensors: ideal): run without --fleet", file=sys.stderr)
+        return 2
     if o.record_topics:
         try:
             selected_topics(scenario, o.record_topics)

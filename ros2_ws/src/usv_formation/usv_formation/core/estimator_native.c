@@ -13,21 +13,23 @@
 #define NZ 13
 enum { X, Y, PSI, U, V, R, DU, DV, DR, BX, BY, BPSI, BR };
 
-static void matmul(const double *a, const double *b, double *out) {          /* out = a b */
+/* out = F P F^T for a sparse F (the model's Jacobian: about 30 of its 169 entries are not
+ * zero): the zero entries are skipped. */
+static void sandwich(const double *F, const double *P, double *out) {
+    double FP[NZ * NZ];
+    memset(FP, 0, sizeof FP);
     for (int i = 0; i < NZ; i++)
-        for (int j = 0; j < NZ; j++) {
-            double s = 0.0;
-            for (int k = 0; k < NZ; k++) s += a[i * NZ + k] * b[k * NZ + j];
-            out[i * NZ + j] = s;
+        for (int k = 0; k < NZ; k++) {
+            double f = F[i * NZ + k];
+            if (f == 0.0) continue;
+            for (int j = 0; j < NZ; j++) FP[i * NZ + j] += f * P[k * NZ + j];
         }
-}
-
-static void matmul_bt(const double *a, const double *b, double *out) {       /* out = a b^T */
-    for (int i = 0; i < NZ; i++)
-        for (int j = 0; j < NZ; j++) {
-            double s = 0.0;
-            for (int k = 0; k < NZ; k++) s += a[i * NZ + k] * b[j * NZ + k];
-            out[i * NZ + j] = s;
+    memset(out, 0, NZ * NZ * sizeof(double));
+    for (int j = 0; j < NZ; j++)
+        for (int k = 0; k < NZ; k++) {
+            double f = F[j * NZ + k];
+            if (f == 0.0) continue;
+            for (int i = 0; i < NZ; i++) out[i * NZ + j] += FP[i * NZ + k] * f;
         }
 }
 
@@ -45,7 +47,6 @@ void usv_ekf_predict(int n, double h, const double *prm, double a_gnss, const do
                      const double *tau, const double *z, const double *P, double *F,
                      double *z_out, double *P_out) {
     double m11 = prm[0], m22 = prm[1], m33 = prm[2];
-    double FP[NZ * NZ];
     for (int i = 0; i < n; i++) {
         const double *zi = z + i * NZ;
         double *Fi = F + i * NZ * NZ, *zo = z_out + i * NZ;
@@ -80,8 +81,7 @@ void usv_ekf_predict(int n, double h, const double *prm, double a_gnss, const do
             Fi[R * NZ + R] += h * (-(prm[7] + 2.0 * prm[8] * fabs(r)) / m33);
         }
         double *Po = P_out + i * NZ * NZ;
-        matmul(Fi, P + i * NZ * NZ, FP);
-        matmul_bt(FP, Fi, Po);
+        sandwich(Fi, P + i * NZ * NZ, Po);
         for (int k = 0; k < NZ * NZ; k++) Po[k] += Q[k];
         symmetrize(Po);
     }
@@ -89,26 +89,31 @@ void usv_ekf_predict(int n, double h, const double *prm, double a_gnss, const do
 
 /* One update with a measurement of m = 1 or 2 components, for the rows whose mask is set:
  * H (n x m x NZ), innovation nu (n x m, already wrapped where it must be), noise variances
- * Rd (m); a row whose innovation fails the gate is left as it is; Joseph form
- * P = (I - K H) P (I - K H)^T + K R K^T. */
+ * Rd (m); a row whose innovation fails the gate is left as it is.  The Joseph form
+ * (I - K H) P (I - K H)^T + K R K^T, expanded with HP = H P (m x NZ):
+ *     P - K HP - HP^T K^T + K S K^T,   S = HP H^T + R
+ * (the same matrix, in O(m NZ^2) instead of O(NZ^3)). */
 void usv_ekf_update(int n, int m, const double *H, const double *nu, const double *Rd, const unsigned char *mask,
                     double gate, double *z, double *P) {
-    double PHt[NZ * 2], K[NZ * 2], A[NZ * NZ], AP[NZ * NZ];
+    double HP[2 * NZ], K[NZ * 2], KS[NZ * 2];
     for (int i = 0; i < n; i++) {
         if (!mask[i]) continue;
         const double *Hi = H + i * m * NZ;
         double *Pi = P + i * NZ * NZ, *zi = z + i * NZ;
-        for (int a = 0; a < NZ; a++)
-            for (int b = 0; b < m; b++) {
+        for (int a = 0; a < m; a++)
+            for (int j = 0; j < NZ; j++) {
                 double s = 0.0;
-                for (int k = 0; k < NZ; k++) s += Pi[a * NZ + k] * Hi[b * NZ + k];
-                PHt[a * m + b] = s;
+                for (int k = 0; k < NZ; k++) {
+                    double h = Hi[a * NZ + k];
+                    if (h != 0.0) s += h * Pi[k * NZ + j];
+                }
+                HP[a * NZ + j] = s;
             }
         double S[4] = {0.0, 0.0, 0.0, 0.0}, Si[4];
         for (int a = 0; a < m; a++)
             for (int b = 0; b < m; b++) {
                 double s = 0.0;
-                for (int k = 0; k < NZ; k++) s += Hi[a * NZ + k] * PHt[k * m + b];
+                for (int k = 0; k < NZ; k++) s += HP[a * NZ + k] * Hi[b * NZ + k];
                 S[a * m + b] = s + (a == b ? Rd[a] : 0.0);
             }
         int outlier = 0;                                    /* the gate: nu^2 > GATE S, per component */
@@ -121,10 +126,10 @@ void usv_ekf_update(int n, int m, const double *H, const double *nu, const doubl
             double det = S[0] * S[3] - S[1] * S[2];
             Si[0] = S[3] / det; Si[1] = -S[1] / det; Si[2] = -S[2] / det; Si[3] = S[0] / det;
         }
-        for (int a = 0; a < NZ; a++)
+        for (int a = 0; a < NZ; a++)                        /* K = (HP)^T S^-1 (P symmetric) */
             for (int b = 0; b < m; b++) {
                 double s = 0.0;
-                for (int k = 0; k < m; k++) s += PHt[a * m + k] * Si[k * m + b];
+                for (int k = 0; k < m; k++) s += HP[k * NZ + a] * Si[k * m + b];
                 K[a * m + b] = s;
             }
         for (int a = 0; a < NZ; a++) {
@@ -132,18 +137,17 @@ void usv_ekf_update(int n, int m, const double *H, const double *nu, const doubl
             for (int k = 0; k < m; k++) s += K[a * m + k] * nu[i * m + k];
             zi[a] += s;
         }
-        for (int a = 0; a < NZ; a++)                        /* A = I - K H */
-            for (int b = 0; b < NZ; b++) {
+        for (int a = 0; a < NZ; a++)                        /* K S */
+            for (int b = 0; b < m; b++) {
                 double s = 0.0;
-                for (int k = 0; k < m; k++) s += K[a * m + k] * Hi[k * NZ + b];
-                A[a * NZ + b] = (a == b ? 1.0 : 0.0) - s;
+                for (int k = 0; k < m; k++) s += K[a * m + k] * S[k * m + b];
+                KS[a * m + b] = s;
             }
-        matmul(A, Pi, AP);
-        matmul_bt(AP, A, Pi);
-        for (int a = 0; a < NZ; a++)                        /* + K R K^T */
+        for (int a = 0; a < NZ; a++)
             for (int b = 0; b < NZ; b++) {
                 double s = 0.0;
-                for (int k = 0; k < m; k++) s += K[a * m + k] * Rd[k] * K[b * m + k];
+                for (int k = 0; k < m; k++)
+                    s += -K[a * m + k] * HP[k * NZ + b] - HP[k * NZ + a] * K[b * m + k] + KS[a * m + k] * K[b * m + k];
                 Pi[a * NZ + b] += s;
             }
         symmetrize(Pi);

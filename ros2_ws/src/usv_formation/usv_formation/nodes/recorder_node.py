@@ -166,7 +166,8 @@ class RecorderNode(Node):
         s = self.scenario
         self.writer.add_run_info({"scenario": s.name, "lvtd": self.lvtd, "control_period_s": s.control_period,
                                   "band_m": s.band_m, "vessels": [[v.name, v.role] for v in s.vessels],
-                                  "steps": s.steps, "command": command, "offsets": s.offsets},
+                                  "steps": s.steps, "command": command, "offsets": s.offsets,
+                                  "datum": None if s.sensors.ideal else list(s.sensors.datum)},
                                  scenario_file=path)
         self.sim_now = 0
         self._last: dict[str, bytes] = {}
