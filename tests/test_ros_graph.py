@@ -114,3 +114,13 @@ def test_sensors_in_real_time_steer_on_what_has_arrived(tmp_path, circle_path):
     ros = json.loads((tmp_path / "metrics.json").read_text())
     for name, v in ros["vessels"].items():
         assert v["max_abs_tau_u"] > 0.0 and v["final_error_m"] < 10.0, (name, v)
+
+
+def test_a_lossy_link_through_the_graph_equals_the_headless_run(tmp_path, line_path):
+    """The leader-to-follower link (delay, jitter, loss, a cut) is applied at each follower,
+    seeded: the lock-step run still equals the headless run bit for bit."""
+    p = tmp_path / "link.yaml"
+    p.write_text(f"base: {line_path}\nduration: 4.0\nlink: {{delay: 0.05, jitter: 0.03, loss: 0.1, timeout: 0.5, "
+                 f"outages: [[1.0, 1.5]]}}\n")
+    ros = run_in_process(p, tmp_path)
+    assert_same_metrics(ros, run_headless(load_scenario(p)).metrics, tol=0.0)

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from usv_formation.core import estimator as est
-from usv_formation.core.estimator import EKF, SampleHold, make_estimator
-from usv_formation.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
+from usv_formation.core.estimator import EKF, SampleHold
+from refusals import assert_refused
+from usv_formation.scenario import load_scenario, parse_scenario, read_scenario_data
 from usv_sim.core import native
-from usv_sim.core.sensors import PRESETS, FleetSensors, Sensor, SensorSuite, due, timing
+from usv_sim.core.sensors import PRESETS, FleetSensors, due, timing
 from usv_sim.core.world import build_plant, build_sensors, plant_parts
 
 DT = 0.01
@@ -114,13 +115,7 @@ def test_a_run_draws_the_same_samples_alone_and_in_a_batch(tmp_path, line_path):
     ("controller: {estimator_disturbance_rate: [1, 0, 1]}", "controller.estimator_disturbance_rate[1]", "> 0"),
 ])
 def test_bad_sensor_and_estimator_fields_are_named(tmp_path, circle_path, text, field, says):
-    p = tmp_path / "bad.yaml"
-    p.write_text(f"base: {circle_path}\n{text}\n")
-    with pytest.raises(ScenarioError) as err:
-        load_scenario(p)
-    msg = str(err.value)
-    assert msg.startswith(f"{p}: {field}"), msg
-    assert says in msg, msg
+    assert_refused(tmp_path, circle_path, text, field, says)
 
 
 def test_presets_and_overrides(tmp_path, circle_path):

@@ -39,3 +39,17 @@ def writable_file(path: str | Path, option: str = "--json") -> Path | None:
         print(f"error: {option} {p}: {why}", file=sys.stderr)
         return None
     return p
+
+
+def table_tool(prog: str, doc: str, default_out: str, add_options=None, argv=None):
+    """The options every table-making tool takes (--out, --scenarios, and its own from
+    `add_options(parser)`), parsed: (args, the output folder), the folder None after the
+    error line (exit 2)."""
+    import argparse
+    ap = argparse.ArgumentParser(prog=prog, description=doc.split("\n")[0])
+    if add_options is not None:
+        add_options(ap)
+    ap.add_argument("--out", default=None, help=f"output folder (default: {default_out})")
+    ap.add_argument("--scenarios", default="scenarios")
+    args = ap.parse_args(argv)
+    return args, out_folder(args.out or Path(default_out).resolve())

@@ -7,12 +7,11 @@ DIR/<config>/ (summary, runs.csv, histograms, worst seeds) and DIR/robustness.md
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from .cli import out_folder
+from .cli import table_tool
 from .montecarlo import main as montecarlo_main
 
 CONFIGS = [(case + noise, lvtd) for case in ("circle_parallel", "straight_triangle")
@@ -20,12 +19,8 @@ CONFIGS = [(case + noise, lvtd) for case in ("circle_parallel", "straight_triang
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="robustness", description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=500)
-    ap.add_argument("--out", default=None, help="output folder (default: runs/robustness)")
-    ap.add_argument("--scenarios", default="scenarios")
-    args = ap.parse_args(argv)
-    out = out_folder(args.out or Path("runs/robustness").resolve())
+    args, out = table_tool("robustness", __doc__, "runs/robustness",
+                           lambda ap: ap.add_argument("--runs", type=int, default=500), argv)
     if out is None:
         return 2
     rows = ["| scenario | LVTD | runs | converged | settling median / p90 [s] | steady RMS median / p90 [cm] | "

@@ -14,7 +14,6 @@ scenario files it composed, DIR/scenarios/.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -22,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .cli import out_folder
+from .cli import table_tool
 from .core.runner import run_headless
 from .montecarlo import main as montecarlo_main
 from .scenario import ScenarioError, load_scenario, read_scenario_data
@@ -102,14 +101,12 @@ def _fmt(x, scale=1.0, nd=1):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="sensing", description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=500, help="Monte Carlo runs per row (0: single runs only)")
-    ap.add_argument("--out", default=None, help="output folder (default: runs/sensing)")
-    ap.add_argument("--scenarios", default="scenarios")
-    ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--conditions", default=",".join(CONDITIONS))
-    ap.add_argument("--workers", type=int, default=None, help="Monte Carlo processes (default: the cores)")
-    args = ap.parse_args(argv)
+    def options(ap):
+        ap.add_argument("--runs", type=int, default=500, help="Monte Carlo runs per row (0: single runs only)")
+        ap.add_argument("--cases", default=",".join(CASES))
+        ap.add_argument("--conditions", default=",".join(CONDITIONS))
+        ap.add_argument("--workers", type=int, default=None, help="Monte Carlo processes (default: the cores)")
+    args, out = table_tool("sensing", __doc__, "runs/sensing", options, argv)
     cases = [c for c in args.cases.split(",") if c]
     conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
     bad = [c for c in cases if c not in CASES] + [c for c in conds if c not in CONDITIONS]
@@ -117,7 +114,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown case or condition {bad} (cases: {', '.join(CASES)}; conditions: "
               f"{', '.join(CONDITIONS)}), or --runs < 0", file=sys.stderr)
         return 2
-    out = out_folder(args.out or Path("runs/sensing").resolve())
     if out is None:
         return 2
     scen_dir = Path(args.scenarios)

@@ -15,11 +15,13 @@ import numpy as np
 
 from usv_sim.core.scenario import Scenario, VesselSpec
 from usv_sim.core.sensors import Delivery
+from usv_sim.core.world import link_seeds
 from usv_transport.frames import PSI, heading_roundtrip, samples_as_received
 
 from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .dssmc_native import NativeDSSMCController, native_lib
 from .estimator import make_estimator
+from .link import LeaderLink, LinkSpec, extrapolate
 from .geometry import LeaderState, Reference, follower_reference, leader_state
 from .paths import Circle, Lemniscate, Line, Waypoints
 
@@ -90,11 +92,37 @@ class FollowerControl:
         self.offset = vessel.offset
         self.controller = make_controller(scenario, vessel, lvtd, xp)
         self.yaw_accel_feedforward = scenario.controller["leader_yaw_accel_feedforward"]
+        spec = LinkSpec(**scenario.link)
+        self.link = None
+        if spec.any():
+            if xp is not SCALAR_MATH:
+                raise ValueError(f"{scenario.source}: link: a lossy link is simulated run by run, not in the "
+                                 "Monte Carlo batch")
+            i = [v.name for v in scenario.vessels].index(vessel.name)
+            self.link = LeaderLink(spec, scenario.control_period, link_seeds(scenario)[i])
+        self.dt, self.holding, self.last_ref = scenario.control_period, False, None
 
-    def step(self, state, leader: LeaderState) -> tuple[tuple[float, float], Reference]:
+    def step(self, state, leader: LeaderState, k: int | None = None) -> tuple[tuple[float, float], Reference]:
+        """Step k's command and desired point.  With a link (scenario `link`), `leader` is the
+        state the leader sent at step k: the follower steers on what has arrived, extrapolated
+        from its stamp to t_k, and holds zero thrust (reporting its last desired point, or
+        its own position) while nothing younger than the link's timeout has.  `k` None:
+        no link model (real time: the caller has carried `leader` to now)."""
+        if self.link is not None and k is not None:
+            self.link.send(k, leader)
+            held = self.link.receive(k)
+            if held is None:
+                if not self.holding:
+                    self.controller.reset()          # re-initialised from the state when the leader is back
+                self.holding = True
+                ref = self.last_ref or Reference(state[0], state[1], 0.0, 0.0, 0.0, 0.0)
+                return (0.0, 0.0), ref
+            self.holding = False
+            leader = extrapolate(held[1], (k - held[0]) * self.dt)
         if not self.yaw_accel_feedforward:
             leader = leader._replace(r_dot=0.0 * leader.r_dot)   # keeps a batch's array shape
         ref = follower_reference(leader, *self.offset)
+        self.last_ref = ref
         return self.controller.step(state, ref), ref
 
 
@@ -173,7 +201,7 @@ class Formation:
         elif leader is None:
             raise ValueError("Formation.step: the leader is steered elsewhere; pass its state")
         for f, i in zip(self.followers, self.follower_rows):
-            tau_i, ref = f.step(_row(received, i), leader)
+            tau_i, ref = f.step(_row(received, i), leader, k)
             tau.append(tau_i)
             desired.append((ref.x, ref.y))
         runs = received.shape[0] if received.ndim == 3 else None

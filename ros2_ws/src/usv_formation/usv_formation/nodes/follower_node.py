@@ -1,9 +1,11 @@
 """A follower node: observer, filters, LVTD and DSSMC on eq. (6) from the leader's state.
 
 Lock-step: computes step k when it holds both its own `odom` of step k and the
-leader's `formation_state` of step k.  Real time (`lockstep:=false`): computes on
-every `odom` with the newest leader state; if that is older than
-`leader_timeout_s` (wall clock), it holds a safe command, zero thrust.
+leader's `formation_state` of step k (a scenario's `link` then decides, seeded, which
+of the leader's states has reached it: core/link.py).  Real time (`lockstep:=false`):
+computes on every `odom` with the newest leader state, carried from its stamp to the
+odom's time with the leader's velocity and acceleration; if that state came longer
+than `leader_timeout_s` ago (wall clock), it holds a safe command, zero thrust.
 Adapter over usv_formation.core.formation.FollowerControl.
 
 `followers` (main_group) runs several followers in one process on one executor:
@@ -25,6 +27,7 @@ from usv_transport.node import NodeSetupError, pop_option, run_node, subscribe_d
 
 from ..core.formation import FollowerControl
 from ..core.geometry import LeaderState
+from ..core.link import extrapolate
 from .controller_node import ControllerNode
 
 
@@ -47,11 +50,12 @@ class LeaderWatch:
     def __init__(self, logger, timeout_s: float):
         self.logger, self.timeout = logger, timeout_s
         self.latest: LeaderState | None = None
+        self.latest_k = 0                    # the step its stamp says
         self.latest_wall = -float("inf")
         self.stale: bool | None = None       # None: not checked yet
 
-    def heard(self, ls: LeaderState) -> None:
-        self.latest, self.latest_wall = ls, time.monotonic()
+    def heard(self, ls: LeaderState, k: int) -> None:
+        self.latest, self.latest_k, self.latest_wall = ls, k, time.monotonic()
 
     def fresh(self) -> bool:
         fresh = self.latest is not None and time.monotonic() - self.latest_wall <= self.timeout
@@ -93,7 +97,7 @@ class FollowerNode(ControllerNode):
         return self.core.controller
 
     def take_leader(self, k: int, ls: LeaderState) -> None:
-        self.watch.heard(ls)
+        self.watch.heard(ls, k)
         if self.lockstep:
             self.pairs.leader[k] = ls
             self._try_step(k)
@@ -108,7 +112,7 @@ class FollowerNode(ControllerNode):
     def _try_step(self, k: int) -> None:
         pair = None if k == self.answers.last_k else self.pairs.pop(k)
         if pair is not None:
-            tau, ref = self.core.step(*pair)
+            tau, ref = self.core.step(*pair, k)
             self.answer(k, tau, ref)
 
     def _step_realtime(self, k: int, state) -> None:
@@ -116,7 +120,9 @@ class FollowerNode(ControllerNode):
             self.controller.reset()         # re-initialise from the state when the leader is back
             self.cmd_pub.publish(msg.command(self.clock.ns(k), self.vessel.name, 0.0, 0.0))
             return
-        tau, ref = self.core.step(state, self.watch.latest)
+        # the leader's state as of its own stamp, carried to this step's time
+        leader = extrapolate(self.watch.latest, (k - self.watch.latest_k) * self.clock.dt)
+        tau, ref = self.core.step(state, leader)
         self.answer(k, tau, ref)
 
 

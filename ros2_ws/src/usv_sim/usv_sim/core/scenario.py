@@ -73,6 +73,7 @@ class Scenario:
     wind: Wind = Wind()                          # environment.wind
     waves: Waves = Waves()                       # environment.waves
     sensors: SensorSuite = SensorSuite()         # sensors (default: ideal, the paper's exact state)
+    link: dict[str, Any] = field(default_factory=dict)   # the leader-to-follower link (usv_formation.core.link)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -247,6 +248,28 @@ def _sensors(top: Reader, dt: float, duration: float) -> SensorSuite:
     return SensorSuite(preset=preset, datum=datum, **parts)
 
 
+def _link(rl: Reader, duration: float) -> dict[str, Any]:
+    out = {"delay": rl.number("delay", 0.0, lo=0.0, hi=duration),
+           "jitter": rl.number("jitter", 0.0, lo=0.0, hi=duration),
+           "loss": rl.number("loss", 0.0, lo=0.0, hi=1.0),
+           "timeout": rl.number("timeout", 1.0, lo=0.0, lo_strict=True, hi=3600.0)}
+    if out["loss"] >= 1.0:
+        rl.fail(rl.here("loss"), f"must be in [0, 1), got {out['loss']:g}")
+    raw = rl.raw("outages", [])
+    if not isinstance(raw, list):
+        rl.fail(rl.here("outages"), f"must be a list of [start, duration] pairs [s], got {raw!r}")
+    outages = []
+    for i, o in enumerate(raw):
+        where = rl.here(f"outages[{i}]")
+        if not isinstance(o, list) or len(o) != 2:
+            rl.fail(where, f"must be [start, duration] [s], got {o!r}")
+        outages.append((check_number(rl.source, f"{where}[0]", o[0], 0.0, duration),
+                        check_number(rl.source, f"{where}[1]", o[1], 0.0, duration, True)))
+    out["outages"] = tuple(outages)
+    rl.done()
+    return out
+
+
 class ControllerSections(Protocol):
     """The controller package's checks of its sections (usv_formation.core.config)."""
 
@@ -367,6 +390,7 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
     waves = _waves(renv.child("waves", {}))
     renv.done()
     sensors = _sensors(top, dt, duration)
+    link = _link(top.child("link", {}), duration)
     if not sensors.ideal and noise.any():
         top.fail("noise", "is the exact state's white noise (sensors: ideal); with sensors: "
                  f"{sensors.preset} give each sensor's noise_std under sensors instead")
@@ -433,7 +457,7 @@ def parse_scenario(data: Any, source: str, controller_sections: ControllerSectio
                     seed=seed, lvtd=lvtd, reference=reference, model=model, plant_error=plant_error,
                     random_phases=random_phases, noise=noise, initial_spread=initial_spread, controller=controller,
                     vessels=tuple(vessels), band_m=band, current=current, wind=wind,
-                    waves=waves, sensors=sensors)
+                    waves=waves, sensors=sensors, link=link)
 
 
 def _merge(base: Any, over: Any) -> Any:

@@ -4,7 +4,7 @@ Randomness is drawn from one seed (`scenario.seed`), split into independent
 streams, so a scenario and its seed fix every number of a run:
   stream 0: plant parameter error   stream 1: disturbance phases   stream 2: sensor noise
   stream 3: initial-pose spread     stream 4: wind gusts          stream 5: wave phases
-  stream 6: the sensors (sensors.py)
+  stream 6: the sensors (sensors.py)   stream 7: the leader-to-follower link (one seed per vessel)
 """
 from __future__ import annotations
 
@@ -29,6 +29,12 @@ class PlantParts(NamedTuple):
     wind_seed: int
     wave_seed: int
     sensor_seed: int
+
+
+def link_seeds(scenario: Scenario) -> list[int]:
+    """One seed per vessel for its end of the leader's link (usv_formation.core.link)."""
+    seq = np.random.SeedSequence(scenario.seed).spawn(8)[7]
+    return [int(np.random.default_rng(s).integers(2**63)) for s in seq.spawn(len(scenario.vessels))]
 
 
 def rng_streams(seed: int, n: int = 7) -> list[np.random.Generator]:
