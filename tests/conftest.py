@@ -40,6 +40,7 @@ FILE_LAYER = {
     "test_ros_graph.py": "integration", "test_fleet.py": "integration", "test_bag.py": "integration",
     "test_reliability.py": "integration",
     "test_headless_cli.py": "system", "test_run_scripts.py": "system", "test_faults.py": "system",
+    "test_hosts.py": "system",
     "test_scale.py": "system",
 }
 # tests of the lab tools, wherever they stand (by name)

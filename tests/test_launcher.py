@@ -19,6 +19,7 @@ def test_options_parse_as_documented():
     (["s.yaml", "--in-process", "--realtime"], "--in-process runs lock-step only"),
     (["s.yaml", "--step-timeout", "-1"], "--step-timeout must be a positive number, got '-1'"),
     (["a.yaml", "b.yaml"], "more than one scenario"),
+    (["s.yaml", "--netns", "--in-process"], "--netns puts each process on a host of its own"),
 ])
 def test_bad_options_name_the_option(argv, says):
     with pytest.raises(UsageError, match=says):

@@ -33,7 +33,7 @@ USAGE = """\
 usage: scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd | --lvtd] [--out DIR] [--realtime [RATE]]
                                [--step-timeout S] [--startup-timeout S] [--in-process]
                                [--group-followers | --fleet | --fleet-leader] [--no-record]
-                               [--split-bag S] [--record-topics REGEX]
+                               [--split-bag S] [--record-topics REGEX] [--netns]
   --no-lvtd, --lvtd      run without (with) the LVTD, whatever the scenario says
   --out DIR              output folder (default runs/<scenario>[_nolvtd]_ros)
   --realtime [RATE]      step on the wall clock at RATE x real time (default 1) instead of lock-step
@@ -46,6 +46,8 @@ usage: scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd | --lvtd] [--out DIR] [-
   --no-record            do not record the run to OUT/<scenario>.mcap
   --split-bag S          split the bag into files of S simulated seconds
   --record-topics REGEX  record only the topics whose whole name matches REGEX
+  --netns                each node on a host of its own: network namespaces joined by a bridge, UDP
+                         discovery over their subnet (root; the recorder shares the simulator's host)
 Research knobs (environment variables): """
 
 # name -> (default, what it sets); each is checked by _tuning() before anything starts
@@ -92,13 +94,15 @@ class Options:
     record: bool = True
     split: float = 0.0
     record_topics: str = ""
+    netns: bool = False
     command: str = ""              # the command line as given, for the bag's run info
 
 
 def parse_args(argv: list[str]) -> Options:
     o, args = Options(), list(argv)
     flags = {"--no-lvtd": ("lvtd", False), "--lvtd": ("lvtd", True), "--in-process": ("in_process", True),
-             "--group-followers": ("group", True), "--fleet": ("fleet", True), "--no-record": ("record", False)}
+             "--group-followers": ("group", True), "--fleet": ("fleet", True), "--no-record": ("record", False),
+             "--netns": ("netns", True)}
     valued = {"--out": "out", "--step-timeout": "step_timeout", "--startup-timeout": "startup_timeout",
               "--split-bag": "split", "--record-topics": "record_topics"}
     while args:
@@ -136,6 +140,8 @@ def parse_args(argv: list[str]) -> Options:
         raise UsageError("--record-topics is for a recorded run (not with --no-record or --in-process)")
     if o.in_process and o.realtime:
         raise UsageError("--in-process runs lock-step only")
+    if o.in_process and o.netns:
+        raise UsageError("--netns puts each process on a host of its own: not with --in-process")
     return o
 
 
@@ -314,8 +320,9 @@ def stop_within(seconds: float, procs: list[subprocess.Popen]) -> bool:
     return not left
 
 
-def reap(parent: int, pidfile: str) -> int:
-    """The reaper: once `parent` is gone, wait REAP_AFTER_S, then SIGKILL every PID in `pidfile`."""
+def reap(parent: int, pidfile: str, hosts_state: str = "") -> int:
+    """The reaper: once `parent` is gone, wait REAP_AFTER_S, then SIGKILL every PID in `pidfile`
+    (and remove the network namespaces `hosts_state` lists, --netns)."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, signal.SIG_IGN)
     while True:
@@ -335,20 +342,25 @@ def reap(parent: int, pidfile: str) -> int:
         except OSError:
             pass
     Path(pidfile).unlink(missing_ok=True)
+    if hosts_state:
+        from .netns import remove_listed
+        time.sleep(0.5)                 # (the killed processes leave their namespaces)
+        remove_listed(Path(hosts_state))
     return 0
 
 
 class Run:
     """The processes of one run: started, watched, stopped, reaped."""
 
-    def __init__(self, out: Path):
-        self.out = out
+    def __init__(self, out: Path, hosts=None):
+        self.out, self.hosts = out, hosts
         self.procs: list[Process] = []
         fd, self.pidfile = tempfile.mkstemp(prefix="usv_run_pids.", dir=os.environ.get("TMPDIR"))
         os.close(fd)
         os.environ["USV_PARENT_PID"] = str(os.getpid())
+        extra = [str(hosts.state)] if hosts is not None else []
         self.reaper = subprocess.Popen([sys.executable, "-m", "usv_formation.launcher", "--reap",
-                                        str(os.getpid()), self.pidfile], stdin=subprocess.DEVNULL,
+                                        str(os.getpid()), self.pidfile, *extra], stdin=subprocess.DEVNULL,
                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def start(self, proc: Process, tee: bool = False) -> None:
@@ -374,10 +386,12 @@ class Run:
             f.write(f"{proc.popen.pid}\n")
 
     def cleanup(self) -> None:
-        """Stop every process (SIGINT, SIGKILL after 5 s) and the reaper; once."""
+        """Stop every process (SIGINT, SIGKILL after 5 s), remove the hosts, stop the reaper; once."""
         if self.reaper.poll() is not None:
             return
         stop_within(5.0, [p.popen for p in self.procs])
+        if self.hosts is not None:
+            self.hosts.remove()
         self.reaper.kill()
         self.reaper.wait()
         Path(self.pidfile).unlink(missing_ok=True)
@@ -386,7 +400,7 @@ class Run:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--reap"]:
-        return reap(int(argv[1]), argv[2])
+        return reap(int(argv[1]), argv[2], *argv[3:4])
     try:
         o = parse_args(argv)
         t = read_tuning(os.environ)
@@ -468,9 +482,38 @@ def launch(o: Options, t: Tuning) -> int:
         for old in [bag, *out.glob(f"{bag.stem}_[0-9]*.mcap")]:
             old.unlink(missing_ok=True)
     mode = f"real time x{o.rate:g}" if o.realtime else "lock-step"
+    procs = plan(o, t, scenario, root, out, bag)
+    hosts = None
+    if o.netns:
+        hosts = _hosts(procs, int(env["ROS_DOMAIN_ID"]), out)
+        if hosts is None:
+            return 2
+        transport, why = "udp", f" between {len(hosts.names)} network namespaces on 10.200.{hosts.tag}.0/24"
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(hosts.profile(out / "logs" / "fastdds_hosts.xml"))
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     print(f"[run] scenario {scenario.name}, domain {env['ROS_DOMAIN_ID']}, transport {transport}{why}, "
           f"executor {t.executor}, {mode}; logs in {out / 'logs'}", file=sys.stderr)
-    return _supervise(o, plan(o, t, scenario, root, out, bag), out, bag)
+    return _supervise(o, procs, out, bag, hosts)
+
+
+def _hosts(procs: list[Process], tag: int, out: Path):
+    """--netns: a network namespace per process (the recorder on the simulator's), made, and
+    each process's command run in its own; None after one line naming the step."""
+    from .netns import Hosts, HostsError, unavailable
+    why = unavailable()
+    if why:
+        print(f"error: --netns: {why}", file=sys.stderr)
+        return None
+    host_of = {p.name: "simulator" if p.name == "recorder" else p.name for p in procs}
+    try:
+        hosts = Hosts(tag, [p.name for p in procs if p.name != "recorder"], out / "logs" / "netns.made")
+        hosts.create()
+    except HostsError as exc:
+        print(f"error: --netns: {exc} (nothing left behind)", file=sys.stderr)
+        return None
+    for p in procs:
+        p.argv = hosts.wrap(host_of[p.name]) + p.argv
+    return hosts
 
 
 def _bag_holds(bag: Path, o: Options) -> str:
@@ -497,9 +540,9 @@ def _on_signal(signum, frame):
     raise Interrupted
 
 
-def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None) -> int:
+def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, hosts=None) -> int:
     from usv_sim.core.metrics import most_missed, summary_table
-    run = Run(out)
+    run = Run(out, hosts)
     # also when started with SIGINT ignored (a background job of a non-interactive shell)
     signal.signal(signal.SIGINT, _on_signal)
     signal.signal(signal.SIGTERM, _on_signal)
