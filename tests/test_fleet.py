@@ -183,3 +183,28 @@ def test_the_fleet_interface_refuses_sensors(tmp_path, line_path, repo):
     r = subprocess.run([str(repo / "scripts" / "run_scenario.sh"), str(p), "--fleet", "--no-record", "--out",
                         str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--fleet: " in r.stderr and "run without --fleet" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("fleet_leader", [False, True])
+def test_a_fleet_run_is_recorded_and_its_bag_gives_the_headless_numbers(tmp_path, line_path, fleet_leader):
+    """The recorder takes the fleet's topics (/fleet/odom, /fleet/cmd and, while it listens,
+    /fleet/terms) instead of per-vessel ones; analyze reads them: the bag's metrics are the
+    live run's and the headless run's, and the observer's estimate is in it."""
+    from usv_formation.analyze import load_run, metrics_of
+    from usv_formation.nodes.recorder_node import RecorderNode
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 3.0\n")
+    bag = tmp_path / "fleet.mcap"
+
+    def recorder(ctx):
+        return [RecorderNode(context=ctx, parameter_overrides=[
+            Parameter("scenario", value=str(p)), Parameter("path", value=str(bag)),
+            Parameter("fleet", value="all" if fleet_leader else "followers")])]
+    live = _run(p, tmp_path, fleet=True, fleet_leader=fleet_leader, sim_params={"wait_for_recorder": True},
+                extra_nodes=recorder)
+    headless = run_headless(load_scenario(p)).metrics
+    assert_same_metrics(live, headless, tol=0.0)
+    run = load_run(bag)
+    assert_same_metrics(metrics_of(run), live, tol=0.0)
+    assert np.isfinite(run.d_hat[:, 1:]).all() and np.isfinite(run.virtual[:, 1:]).all()
+    assert "/follower_1/cmd_wrench" not in run.bag.topics and "/fleet/cmd" in run.bag.topics

@@ -14,7 +14,6 @@ def test_options_parse_as_documented():
 
 
 @pytest.mark.parametrize("argv, says", [
-    (["s.yaml", "--fleet"], "--fleet runs are not recorded"),
     (["s.yaml", "--fleet", "--group-followers", "--no-record"], "choose one"),
     (["s.yaml", "--in-process", "--realtime"], "--in-process runs lock-step only"),
     (["s.yaml", "--step-timeout", "-1"], "--step-timeout must be a positive number, got '-1'"),

@@ -27,6 +27,7 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                with its memory (followers_N_grouped_rss_mb)
   followers_N_fleet_rtf        the same with one fleet node steering every follower (--fleet),
                                with its memory (followers_N_fleet_rss_mb)
+  followers_50_fleet_recorded_rtf  50 followers through the fleet node, recorded
   lockstep_multiprocess_fleet_rtf  case 2, not recorded, through a fleet node
   lockstep_fleet_leader_rtf    both paper cases, not recorded, two processes: the simulator and
                                one fleet node that steers the leader too (--fleet-leader)
@@ -431,6 +432,10 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
                     "simulator": rss.get("simulator"), "leader": rss.get("leader"),
                     "followers": rss.get("followers"), "fleet": rss.get("fleet"),
                     "follower_mean": sum(per_follower) / len(per_follower) if per_follower else None}
+        print(f"  50 followers, one fleet node, recorded ({duration / 10:g} s) ...", file=sys.stderr, flush=True)
+        res["followers_50_fleet_recorded_rtf"] = attempts(
+            "followers_50_fleet_recorded_rtf", multiprocess_rtf, repo, followers_scenario(repo, 50, duration / 10, tmp),
+            tmp, record=True, tag="_f50_fleet_rec", fleet=True)
         print("  cost with duration ...", file=sys.stderr, flush=True)
         res["duration_costs"] = duration_costs(repo, tmp, DURATIONS_QUICK if quick else DURATIONS, attempts)
         mc_dur = duration if quick else 200.0
@@ -516,6 +521,7 @@ def report(res: dict, duration: float) -> str:
                      f"{num(res[f'followers_{n}_grouped_rtf'], '.2f'):>9}{mb(g.get('simulator')):>9}"
                      f"{mb(g.get('followers')):>15}{num(res[f'followers_{n}_fleet_rtf'], '.2f'):>9}"
                      f"{mb(fl.get('simulator')):>9}{mb(fl.get('fleet')):>11}")
+    lines += [f"50 followers through one fleet node, recorded: {cell('followers_50_fleet_recorded_rtf', '.2f')}"]
     lines += ["", "cost with duration (case 2): simulated s; headless, wall ms per simulated s; multi-process "
               "real-time factor while stepping, the script's whole wall time, and of it start-up and shut-down",
               f"{'sim s':>8}{'headless':>11}{'not recorded':>30}{'recorded':>30}"]

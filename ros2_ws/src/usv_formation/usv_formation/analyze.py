@@ -29,7 +29,8 @@ import numpy as np
 
 from usv_sim.core.metrics import MetricsAccumulator, formation_errors, summary_table, write_metrics
 from usv_transport.frames import geodetic_to_enu
-from usv_transport.messages import TRUTH_TOPIC, truth_of
+from usv_transport.messages import (FLEET_COMMAND_TOPIC, FLEET_TERMS_TOPIC, TRUTH_TOPIC, fleet_commands_of,
+                                    fleet_terms_of, truth_of)
 
 from .bag.reader import BagContents, BagError, read_bag
 from .cli import out_folder
@@ -99,6 +100,7 @@ def load_run(path) -> Run:
             if k < K and D_HAT[-1] in m.name:
                 d_hat[k, i] = [m.position[m.name.index(name)] for name in D_HAT]
                 virtual[k, i] = [m.position[m.name.index(name)] for name in VIRTUAL]
+    _fleet_rows(bag, K, n, desired, d_hat, virtual)
     estimate = np.full((K, n, 6), np.nan)
     fixes = np.full((K, n, 2), np.nan)
     datum = info.get("datum")
@@ -119,6 +121,22 @@ def load_run(path) -> Run:
     state[:, :, 2] = np.unwrap(state[:, :, 2], axis=0) if np.isfinite(state[:, :, 2]).all() else state[:, :, 2]
     return Run(info, bag, np.arange(K) * info["control_period_s"], state, desired, tau, d_true, d_hat, missed,
                virtual, estimate, fixes)
+
+
+def _fleet_rows(bag: BagContents, K: int, n: int, desired, d_hat, virtual) -> None:
+    """A fleet node's vessels: desired points from /fleet/cmd (NaN: none that step), the
+    observer and virtual velocities from /fleet/terms; filled in place."""
+    from .core.dssmc import TERM_NAMES
+    for _, data in bag.messages.get(FLEET_COMMAND_TOPIC, ()):
+        k, idx, _, xy = fleet_commands_of(data, n)
+        if k < K:
+            desired[k, idx] = xy
+    col = [TERM_NAMES.index(name) for name in D_HAT + VIRTUAL]
+    for _, data in bag.messages.get(FLEET_TERMS_TOPIC, ()):
+        k, idx, terms = fleet_terms_of(data, TERM_NAMES)
+        if k < K:
+            d_hat[k, idx] = terms[:, col[:3]]
+            virtual[k, idx] = terms[:, col[3:]]
 
 
 def held_desired(run: Run) -> np.ndarray:

@@ -41,8 +41,8 @@ usage: scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd | --lvtd] [--out DIR] [-
   --startup-timeout S    wall seconds to wait for every controller at the start (default 30)
   --in-process           every node in one process, on one executor (not recorded)
   --group-followers      every follower node in one process
-  --fleet                one fleet node steers every follower, one message each way per step (--no-record)
-  --fleet-leader         as --fleet, and the fleet node steers the leader too (--no-record)
+  --fleet                one fleet node steers every follower, one message each way per step
+  --fleet-leader         as --fleet, and the fleet node steers the leader too
   --no-record            do not record the run to OUT/<scenario>.mcap
   --split-bag S          split the bag into files of S simulated seconds
   --record-topics REGEX  record only the topics whose whole name matches REGEX
@@ -133,9 +133,6 @@ def parse_args(argv: list[str]) -> Options:
     o.command = shlex.join(["scripts/run_scenario.sh", *argv])
     if o.fleet and o.group:
         raise UsageError("--fleet and --group-followers: choose one")
-    if o.fleet and o.record and not o.in_process:
-        raise UsageError("--fleet runs are not recorded (the fleet node has no per-vessel topics to record): "
-                         "add --no-record")
     if o.record_topics and (not o.record or o.in_process):
         raise UsageError("--record-topics is for a recorded run (not with --no-record or --in-process)")
     if o.in_process and o.realtime:
@@ -245,12 +242,14 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
     common = ["-p", f"scenario:={o.scenario}", *lvtd, "-p", f"lockstep:={str(not o.realtime).lower()}",
               "-p", "use_sim_time:=true"]
     procs = []
+    fleet = "all" if o.fleet_leader else "followers" if o.fleet else "''"     # (a YAML empty string)
     if bag is not None:
         # a YAML single-quoted string, whatever the regex holds
         topics = ["-p", "topics_regex:='" + o.record_topics.replace("'", "''") + "'"] if o.record_topics else []
         procs.append(Process("recorder", t.recorder_prio + exe("usv_formation", "recorder") + [
             "--ros-args", "-p", f"scenario:={o.scenario}", "-p", f"path:={bag}",
             "-p", f"max_bag_duration_s:={o.split}", "-p", f"lockstep:={str(not o.realtime).lower()}",
+            "-p", f"fleet:={fleet}",
             "-p", "command:='" + o.command.replace("'", "''") + "'", *topics, *lvtd]))
     if not o.fleet_leader:
         procs.append(Process(scenario.leader.name, t.node_wrap + exe("usv_formation", "leader") + [
@@ -438,7 +437,7 @@ def launch(o: Options, t: Tuning) -> int:
         return 2
     if o.record_topics:
         try:
-            selected_topics(scenario, o.record_topics)
+            selected_topics(scenario, o.record_topics, "all" if o.fleet_leader else "followers" if o.fleet else "")
         except ValueError as exc:
             print(f"error: --record-topics {exc}", file=sys.stderr)
             return 2

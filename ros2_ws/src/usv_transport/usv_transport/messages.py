@@ -36,6 +36,8 @@ node, one message each way per step instead of one per vessel (fleet_states, fle
   /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
   /fleet/cmd                     std_msgs/Float64MultiArray [k, then index tau_u tau_r x_d y_d per vessel]
   /fleet/members                 std_msgs/Int32MultiArray   (latched) indices of the vessels a fleet node steers
+  /fleet/terms                   std_msgs/Float64MultiArray [k, then index and the control terms per vessel]
+                                 (while subscribed: a recorder; the columns named in the layout)
 
 Stamps carry the step: stamp = k * h in integer nanoseconds, and every node turns it
 back into k and computes t = k * h exactly as the headless runner does.
@@ -51,6 +53,7 @@ from . import cdr
 
 WORLD_FRAME = "map"
 FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC, FLEET_MEMBERS_TOPIC = "/fleet/odom", "/fleet/cmd", "/fleet/members"
+FLEET_TERMS_TOPIC = "/fleet/terms"
 STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r")
 COMMAND_COLUMNS = ("index", "tau_u", "tau_r", "x_d", "y_d")
 TRUTH_TOPIC = "/simulator/truth"
@@ -210,6 +213,18 @@ def fleet_commands_of(m: bytes, n: int) -> tuple[int, np.ndarray, np.ndarray, np
     if not np.all((idx >= 0) & (idx < n) & (idx == np.floor(idx))):
         raise ValueError(f"{FLEET_COMMAND_TOPIC}: vessel indices {idx.tolist()} not all in 0..{n - 1}")
     return k, idx.astype(int), rows[:, 1:3], rows[:, 3:5]
+
+
+def fleet_terms(k: int, indices, names: tuple[str, ...], values: np.ndarray) -> bytes:
+    """Step k's control terms (rows of `names`, control_terms' values) of the vessels `indices`."""
+    rows = np.column_stack([np.asarray(indices, float), np.asarray(values, float)])
+    return _table(k, rows, ("index",) + tuple(names))
+
+
+def fleet_terms_of(m: bytes, names: tuple[str, ...]) -> tuple[int, np.ndarray, np.ndarray]:
+    """(k, vessel indices, terms (m, len(names))) of fleet_terms()."""
+    k, rows = _untable(m, ("index",) + tuple(names), FLEET_TERMS_TOPIC)
+    return k, rows[:, 0].astype(int), rows[:, 1:]
 
 
 def truth_names(vessels) -> tuple[str, ...]:

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import re
 
-from usv_transport.messages import FILTERED_TOPIC, SENSOR_TOPICS, TRUTH_TOPIC
+from usv_transport.messages import (FILTERED_TOPIC, FLEET_COMMAND_TOPIC, FLEET_STATE_TOPIC, FLEET_TERMS_TOPIC,
+                                    SENSOR_TOPICS, TRUTH_TOPIC)
 
 VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
     "odom": "nav_msgs/msg/Odometry",
@@ -22,13 +23,21 @@ LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}
 # Topics only the recorder reads: their publishers send them only while subscribed
 # (docs/performance.md, "What was tried and rejected"); the rest of the per-step topics also reach a node.
-DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose|/.+/odom/filtered"
+DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose|/.+/odom/filtered|/fleet/terms"
+FLEET = ("", "followers", "all")     # who a fleet node steers: nobody, the followers, everyone
+FLEET_TOPICS = {FLEET_STATE_TOPIC: "std_msgs/msg/Float64MultiArray", FLEET_COMMAND_TOPIC: "std_msgs/msg/Float64MultiArray",
+                FLEET_TERMS_TOPIC: "std_msgs/msg/Float64MultiArray"}
 
 
-def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
-    """(topic -> type for everything the graph publishes, the per-step topics among them)."""
+def expected_topics(scenario, fleet: str = "") -> tuple[dict[str, str], set[str]]:
+    """(topic -> type for everything the graph publishes, the per-step topics among them).
+    `fleet`: the vessels a fleet node steers ("followers" or "all"): theirs go over the
+    fleet topics instead of their own."""
     topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
               TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
+    steered = {v.name for v in scenario.followers} | ({scenario.leader.name} if fleet == "all" else set())
+    if fleet:
+        topics.update(FLEET_TOPICS)
     sensed = not scenario.sensors.ideal
     vessel_topics = dict(VESSEL_TOPICS)
     if sensed:
@@ -36,6 +45,8 @@ def expected_topics(scenario) -> tuple[dict[str, str], set[str]]:
         vessel_topics.update(SENSED_TOPICS)
     samples = set()
     for v in scenario.vessels:
+        if fleet and v.name in steered:
+            continue
         topics.update({f"/{v.name}/{t}": ty for t, ty in vessel_topics.items()})
         if sensed:
             topics.update({f"/{v.name}/{t}": ty for t, ty in SAMPLE_TOPICS.items()})
@@ -57,13 +68,13 @@ def topic_filter(regex: str):
     return lambda name: pattern.fullmatch(name) is not None
 
 
-def selected_topics(scenario, regex: str) -> tuple[dict[str, str], set[str]]:
+def selected_topics(scenario, regex: str, fleet: str = "") -> tuple[dict[str, str], set[str]]:
     """expected_topics() cut to the names `regex` matches in full.
 
     ValueError if it keeps none of the per-step topics: the simulator paces itself on the
     recorder's progress through them, so a recorder must hold at least one."""
     keep = topic_filter(regex)
-    topics, per_step = expected_topics(scenario)
+    topics, per_step = expected_topics(scenario, fleet)
     topics = {t: ty for t, ty in topics.items() if keep(t)}
     if not per_step & set(topics):
         raise ValueError(f"'{regex}' matches none of the per-step topics of scenario '{scenario.name}' "

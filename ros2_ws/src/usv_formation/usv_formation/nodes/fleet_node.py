@@ -19,9 +19,9 @@ messages per step.  It publishes the leader's `formation_state` and `leader_pose
 while anything subscribes (tools).
 
 What a follower node has and this one has not: per-vessel `cmd_wrench`,
-`desired_pose` and `control_terms` topics (so runs through
-it are not recorded: run_scenario.sh --fleet needs --no-record) and run-time gain
-parameters.  Lock-step and real time behave as in follower_node: a repeated step is
+`desired_pose` and `control_terms` topics (a recorder takes `/fleet/cmd` and, while it
+subscribes, `/fleet/terms`: every steered vessel's control terms in one message) and
+run-time gain parameters.  Lock-step and real time behave as in follower_node: a repeated step is
 answered from a cache, bit for bit; in real time a leader state older than
 `leader_timeout_s` gives zero thrust (and no desired point: NaN) and re-initialises
 the controllers.
@@ -44,8 +44,10 @@ from usv_transport import messages as msg
 from usv_transport.qos import LATCHED, PUBLISH_QOS, STEP_QOS
 from usv_transport.node import DeclaredParameters, NodeSetupError, pop_flag, pop_option, run_node
 
+from ..core.dssmc import TERM_NAMES
 from ..core.formation import Formation
 from ..core.geometry import LeaderState
+from ..core.link import extrapolate
 from .follower_node import LeaderWatch, group_names, scenario_argument, subscribe_leader_state
 
 
@@ -82,6 +84,7 @@ class FleetNode(Node):
         self.clock = msg.StepClock(s.control_period)
 
         self.cmd_pub = self.create_publisher(Float64MultiArray, msg.FLEET_COMMAND_TOPIC, PUBLISH_QOS)
+        self.terms_pub = self.create_publisher(Float64MultiArray, msg.FLEET_TERMS_TOPIC, PUBLISH_QOS)
         members = self.create_publisher(Int32MultiArray, msg.FLEET_MEMBERS_TOPIC, LATCHED)
         # who claims them: the node's name and a token of its own (two fleet nodes may share a name)
         self.claim = f"{self.get_fully_qualified_name()} {uuid.uuid4().hex[:8]}"
@@ -122,7 +125,7 @@ class FleetNode(Node):
         self._try_step(k)
 
     def _on_leader(self, k: int, ls: LeaderState) -> None:
-        self.watch.heard(ls)
+        self.watch.heard(ls, k)
         if self.lockstep:
             self.pairs.leader[k] = ls
             self._try_step(k)
@@ -139,6 +142,13 @@ class FleetNode(Node):
         data = msg.fleet_commands(k, self.indices, tau, desired)
         self.cmd_pub.publish(data)
         self.answers.answered(k, data)
+        self._publish_terms(k)
+
+    def _publish_terms(self, k: int) -> None:
+        """Step k's control terms of every steered vessel, while anything subscribes."""
+        if self.terms_pub.get_subscription_count():
+            values = [[c.terms[n] for n in TERM_NAMES] for c in self.formation.controllers]
+            self.terms_pub.publish(msg.fleet_terms(k, self.indices, TERM_NAMES, np.array(values, float)))
 
     def _step_with_leader(self, k: int, rows: np.ndarray) -> None:
         """Formation.step, the headless runner's step: the leader (its path, eq. 45/46),
@@ -158,8 +168,11 @@ class FleetNode(Node):
             n = len(self.indices)
             self.cmd_pub.publish(msg.fleet_commands(k, self.indices, np.zeros((n, 2)), np.full((n, 2), np.nan)))
             return
-        out = self.formation.step(k, rows, self.watch.latest)
+        # the leader's state as of its own stamp, carried to this step's time
+        leader = extrapolate(self.watch.latest, (k - self.watch.latest_k) * self.clock.dt)
+        out = self.formation.step(k, rows, leader)
         self.cmd_pub.publish(msg.fleet_commands(k, self.indices, out.tau, out.desired))
+        self._publish_terms(k)
 
 
 def main(argv=None) -> int:

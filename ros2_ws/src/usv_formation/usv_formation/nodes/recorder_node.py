@@ -65,7 +65,7 @@ from usv_transport.parent import exit_with_parent
 from usv_transport.qos import LATCHED, PUBLISH_QOS
 
 from ..bag.definitions import msg_text, normalize
-from ..bag.topics import selected_topics, topic_filter
+from ..bag.topics import FLEET, selected_topics, topic_filter
 from ..bag.writer import BagWriter
 
 MATCH_SETTLE_S = 1.0
@@ -155,10 +155,14 @@ class RecorderNode(Node):
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "label stored in the bag: did the controllers use the LVTD")
         regex = p.declare("topics_regex", "", "record only the topics whose whole name this regular expression "
                           "matches (empty: every topic); at least one per-step topic")
+        fleet = p.declare("fleet", "", "the vessels a fleet node steers: '' (none), 'followers' or 'all' "
+                          "(their topics are the fleet's: /fleet/odom, /fleet/cmd, /fleet/terms)")
         p.check_overrides()
+        if fleet not in FLEET:
+            raise NodeSetupError(f"recorder: parameter 'fleet' must be one of '', followers, all; got '{fleet}'")
         try:
             self.keep = topic_filter(regex)
-            self.topics, self.per_step = selected_topics(self.scenario, regex)
+            self.topics, self.per_step = selected_topics(self.scenario, regex, fleet)
         except ValueError as exc:
             raise NodeSetupError(f"recorder: parameter 'topics_regex': {exc}") from None
         self.writer = BagWriter(out, chunk_size=chunk, max_duration_ns=int(round(split * 1e9)))
