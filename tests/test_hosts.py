@@ -96,3 +96,25 @@ def test_a_stopped_or_killed_launcher_leaves_no_namespace(repo, tmp_path, line_p
             time.sleep(0.25)
         left = _ours(domain)
     assert left == []
+
+
+def test_in_real_time_the_link_runs_in_a_relay_between_the_hosts(repo, tmp_path, line_path):
+    """--realtime with a scenario link: a relay on a host of its own passes the leader's
+    state to each follower after the model's delay, drops what the model loses, and cuts
+    it during the outage; the followers hold zero thrust while their state is stale and
+    follow again when it comes back."""
+    p = tmp_path / "rt.yaml"
+    p.write_text(f"base: {line_path}\nduration: 6.0\nlink: {{delay: 0.1, loss: 0.1, outages: [[2.0, 2.0]], "
+                 f"timeout: 0.5}}\n")
+    with private_domain() as domain:
+        r = _launch(repo, p, tmp_path / "out", domain, "--realtime", "2", "--no-record")
+        left = _ours(domain)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "between 5 network namespaces" in r.stderr         # simulator, leader, relay, two followers
+    logs = tmp_path / "out" / "logs"
+    assert "relaying /leader/formation_state to 2 followers: delay 0.1 s" in (logs / "link_relay.log").read_text()
+    for f in ("follower_1", "follower_2"):
+        text = (logs / f"{f}.log").read_text()
+        stale = text.find("leader state stale")
+        assert stale > 0 and text.find("leader state fresh: following", stale) > stale, text[-2000:]
+    assert left == []

@@ -26,6 +26,7 @@ setup(
             "fleet = usv_formation.nodes.fleet_node:main",
             "recorder = usv_formation.nodes.recorder_node:main",
             "replay = usv_formation.nodes.replay_node:main",
+            "link_relay = usv_formation.nodes.link_relay:main",
         ],
     },
 )

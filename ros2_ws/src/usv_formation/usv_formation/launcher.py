@@ -260,9 +260,15 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
     elif o.group:
         procs.append(Process("followers", t.node_wrap + exe("usv_formation", "followers") + ["--ros-args", *common]))
     else:
+        relay = relayed(o, scenario)
+        if relay:
+            procs.append(Process("link_relay", t.node_wrap + exe("usv_formation", "link_relay") + [
+                "--ros-args", "-p", f"scenario:={o.scenario}", "-p", f"rate:={o.rate}"]))
         for v in scenario.followers:
             procs.append(Process(v.name, t.node_wrap + exe("usv_formation", "follower") + [
-                "--ros-args", "-r", f"__ns:=/{v.name}", *common]))
+                "--ros-args", "-r", f"__ns:=/{v.name}", *common]
+                + (["-p", "leader_state_topic:=leader_state", "-p", f"leader_timeout_s:={scenario.link['timeout'] / o.rate}"]
+                   if relay else [])))
     procs.append(Process("simulator", t.node_wrap + exe("usv_sim", "simulator") + [
         "--ros-args", "-p", f"scenario:={o.scenario}", *lvtd, "-p", f"metrics_path:={out / 'metrics.json'}",
         "-p", f"realtime:={str(o.realtime).lower()}", "-p", f"rate:={o.rate}",
@@ -271,12 +277,18 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
     return procs
 
 
+def relayed(o: Options, scenario) -> bool:
+    """Real time over a modelled link (the scenario's `link`): a relay delays and drops the
+    leader's state on the wall clock (nodes/link_relay.py)."""
+    return o.realtime and not (o.fleet or o.group) and any(v for k, v in scenario.link.items() if k != "timeout")
+
+
 def processes_of(o: Options, scenario, bag: bool) -> int:
     """How many DDS participants the run has (one per process)."""
     if o.in_process:
         return 1
     n = 1 if (o.group or o.fleet) else len(scenario.followers)
-    return n + (0 if o.fleet_leader else 1) + (1 if bag else 0) + 1
+    return n + (0 if o.fleet_leader else 1) + (1 if bag else 0) + 1 + relayed(o, scenario)
 
 
 def choose_transport(asked: str, n_proc: int) -> tuple[str, str]:
@@ -430,6 +442,10 @@ def launch(o: Options, t: Tuning) -> int:
         scenario = load_scenario(o.scenario)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if o.realtime and (o.fleet or o.group) and any(v for k, v in scenario.link.items() if k != "timeout"):
+        print(f"error: --realtime with the link of {o.scenario}: its relay serves per-follower nodes (not --fleet "
+              "or --group-followers)", file=sys.stderr)
         return 2
     if o.fleet and not scenario.sensors.ideal:
         print(f"error: --fleet: {o.scenario} has sensors: {scenario.sensors.preset}; the fleet interface carries "

@@ -52,13 +52,20 @@ class LeaderLink:
         self.held: tuple[int, LeaderState] | None = None        # (stamp step, state)
         self.timeout_steps = int(round(spec.timeout / dt))
 
-    def send(self, k: int, ls: LeaderState) -> None:
-        """The leader's state of step k goes out."""
+    def delay_of(self, k: int) -> int | None:
+        """The delay [steps] of the state sent at step k, or None if it is lost.  Draws the
+        step's two random numbers: call it once per step, in order."""
         lose, jit = self.rng.random(2)
         t = k * self.dt
         if lose < self.spec.loss or any(a <= t < a + d for a, d in self.spec.outages):
-            return
-        self.inbox.append((k + int(round((self.spec.delay + self.spec.jitter * jit) / self.dt)), k, ls))
+            return None
+        return int(round((self.spec.delay + self.spec.jitter * jit) / self.dt))
+
+    def send(self, k: int, ls: LeaderState) -> None:
+        """The leader's state of step k goes out."""
+        d = self.delay_of(k)
+        if d is not None:
+            self.inbox.append((k + d, k, ls))
 
     def receive(self, k: int) -> tuple[int, LeaderState] | None:
         """(stamp step, state) of the newest state arrived by step k, or None if there is none
