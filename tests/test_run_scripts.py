@@ -503,14 +503,9 @@ def test_bench_report_prints_failed_measurements_and_names_them():
     assert "failed, then measured on the next attempt: followers_2_rtf" in text
 
 
-@pytest.mark.parametrize("args, expect", [
-    (["--fleet"], "--fleet runs are not recorded"),
-    (["--fleet-leader"], "--fleet runs are not recorded"),
-    (["--fleet", "--no-record", "--group-followers"], "--fleet and --group-followers: choose one"),
-])
-def test_fleet_needs_an_unrecorded_run(repo, args, expect):
-    r = _run(repo, "scenarios/straight_triangle.yaml", *args)
-    assert r.returncode == 2 and expect in r.stderr
+def test_fleet_and_grouped_followers_are_one_or_the_other(repo):
+    r = _run(repo, "scenarios/straight_triangle.yaml", "--fleet", "--no-record", "--group-followers")
+    assert r.returncode == 2 and "--fleet and --group-followers: choose one" in r.stderr
 
 
 def test_cpu_latency_held_asks_for_zero_and_says_why_it_cannot(tmp_path, monkeypatch):

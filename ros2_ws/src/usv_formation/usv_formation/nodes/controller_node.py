@@ -141,7 +141,12 @@ class ControllerNode(Node):
 
     def _estimate(self, k: int, entries) -> tuple[float, ...]:
         delivery = Delivery(k, 1, {kind: (j, np.ones(1, bool), np.array([value], float)) for kind, j, value in entries})
+        repairs = int(self.estimator.repairs[0])
         state = tuple(self.estimator.step(k, delivery)[0].tolist())
+        if self.estimator.repairs[0] > repairs:
+            self.get_logger().error(f"step {k}: the estimator's covariance lost finiteness or a positive diagonal: "
+                                    "reset to its initial covariance and the last finite state "
+                                    f"({int(self.estimator.repairs[0])} time(s) so far)")
         if self.readers(self.filtered_pub, k):
             self.filtered_pub.publish(msg.filtered_odometry(self.clock.ns(k), self.vessel.name, state,
                                                             self.estimator.covariance()[0]))
