@@ -283,9 +283,6 @@ class EKF:
         """(n, 6, 6): the vessel state's covariance."""
         return self.P[:, :6, :6]
 
-    def disturbance(self) -> np.ndarray:
-        return self.z[:, DU:DR + 1].copy()
-
 
 def _rows(m: int, ones) -> np.ndarray:
     H = np.zeros((m, NZ))

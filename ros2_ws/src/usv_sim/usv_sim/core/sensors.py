@@ -22,12 +22,11 @@ No rclpy here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 KINDS = ("gnss", "heading", "gyro", "velocity")
-DIMS = {"gnss": 2, "heading": 1, "gyro": 1, "velocity": 2}
 SENSOR_DRAWS = 9          # per vessel and step: GNSS bias 2, gyro bias 1, GNSS 2, heading 1, gyro 1, velocity 2
 BLOCK = 500               # steps of random numbers drawn at a time
 
@@ -195,7 +194,3 @@ class FleetSensors:
                 j, mask, val = q.pop(0)
                 out.samples[kind] = (j, mask, val)
         return out
-
-
-def with_overrides(suite: SensorSuite, kind: str, **fields) -> SensorSuite:
-    return replace(suite, **{kind: replace(suite.sensor(kind), **fields)})

@@ -109,13 +109,6 @@ class Sea:
         self.depth = (1.0 - np.exp(-self.k * waves.draft)) / self.k                  # D_i
         self.drift = 0.5 * RHO_WATER * G * self.zeta ** 2 * (1.0 - np.exp(-2.0 * self.k * waves.draft))
 
-    def elevation(self, t: float, X, Y, group: int = 0):
-        """The sea surface at world point(s) (X, Y) [m] at t [s]."""
-        b = self.w.direction
-        X, Y = np.asarray(X, float)[..., None], np.asarray(Y, float)[..., None]
-        chi = self.k * (X * math.cos(b) + Y * math.sin(b)) - self.omega * t + self.phase[group]
-        return np.sum(self.zeta * np.cos(chi), axis=-1)
-
     def loads(self, t: float, x: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """(n, 3) [N, N, N m]: first-order plus mean drift loads on hulls in state x (n, 6);
         `rows[i]`: the group (sea realisation) of vessel i."""
