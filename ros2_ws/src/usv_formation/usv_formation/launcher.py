@@ -280,7 +280,13 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
 def relayed(o: Options, scenario) -> bool:
     """Real time over a modelled link (the scenario's `link`): a relay delays and drops the
     leader's state on the wall clock (nodes/link_relay.py)."""
-    return o.realtime and not (o.fleet or o.group) and any(v for k, v in scenario.link.items() if k != "timeout")
+    return o.realtime and not (o.fleet or o.group) and link_modelled(scenario)
+
+
+def link_modelled(scenario) -> bool:
+    """The scenario's `link` delays or drops the leader's state."""
+    from .core.link import LinkSpec
+    return LinkSpec(**scenario.link).any()
 
 
 def processes_of(o: Options, scenario, bag: bool) -> int:
@@ -443,7 +449,7 @@ def launch(o: Options, t: Tuning) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if o.realtime and (o.fleet or o.group) and any(v for k, v in scenario.link.items() if k != "timeout"):
+    if o.realtime and (o.fleet or o.group) and link_modelled(scenario):
         print(f"error: --realtime with the link of {o.scenario}: its relay serves per-follower nodes (not --fleet "
               "or --group-followers)", file=sys.stderr)
         return 2

@@ -46,6 +46,8 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from sensor_msgs.msg import Imu, NavSatFix
 
 from .frames import enu_to_geodetic, geodetic_to_enu, quaternion_to_yaw, yaw_to_quaternion
 
@@ -254,6 +256,7 @@ def truth_of(data: bytes, vessels) -> tuple[int, np.ndarray, np.ndarray, np.ndar
 
 # --- sensors -------------------------------------------------------------------------------
 SENSOR_TOPICS = {"gnss": "gnss/fix", "heading": "heading", "gyro": "imu", "velocity": "velocity"}
+SENSOR_TYPES = {"gnss": NavSatFix, "heading": Imu, "gyro": Imu, "velocity": TwistWithCovarianceStamped}
 FILTERED_TOPIC = "odom/filtered"
 _NOT_PROVIDED = (-1.0,) + (0.0,) * 8
 

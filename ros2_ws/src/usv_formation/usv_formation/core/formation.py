@@ -222,7 +222,7 @@ class Formation:
         for est, i in zip(self.estimators, self.rows):
             rows = Delivery(k, delivery.n, samples).rows(np.arange(i, delivery.n, self.V))
             received[:, i] = est.step(k, rows)
-        self.estimate = received if self.scalar is False else received[0]
+        self.estimate = received[0] if self.scalar else received
         return self.estimate
 
 

@@ -118,15 +118,13 @@ class ControllerNode(Node):
         self.on_state(k, state_of())
 
     def _subscribe_sensors(self) -> None:
-        from geometry_msgs.msg import TwistWithCovarianceStamped
-        from sensor_msgs.msg import Imu, NavSatFix
-        types = {"gnss": NavSatFix, "heading": Imu, "gyro": Imu, "velocity": TwistWithCovarianceStamped}
         datum = self.sensors.datum
         self.estimator = make_estimator(self.scenario, self.vessel)
         tim = timing(self.sensors, self.scenario.control_period)
         self.sensed = SensedSteps(lambda k: due(tim, k), PACER)
         for kind, topic in msg.SENSOR_TOPICS.items():
-            subscribe_decoded(self, types[kind], topic, lambda d, kind=kind: msg.sensor_sample_of(kind, d, datum),
+            subscribe_decoded(self, msg.SENSOR_TYPES[kind], topic,
+                              lambda d, kind=kind: msg.sensor_sample_of(kind, d, datum),
                               lambda m, kind=kind: self._on_sample(kind, *m), STEP_QOS)
         self.filtered_pub = self.create_publisher(Odometry, msg.FILTERED_TOPIC, PUBLISH_QOS)
 

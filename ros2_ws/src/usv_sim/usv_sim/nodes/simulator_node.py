@@ -22,8 +22,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from geometry_msgs.msg import TwistWithCovarianceStamped
-from sensor_msgs.msg import Imu, JointState, NavSatFix
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray, UInt64
 
 from usv_sim.core.lockstep import StepBarrier
@@ -39,7 +38,6 @@ from usv_transport.qos import LATCHED, PUBLISH_QOS, STEP_QOS
 from .fleet_link import FleetLink
 
 WATCHDOG_PERIOD_S = 0.02
-SENSOR_TYPES = {"gnss": NavSatFix, "heading": Imu, "gyro": Imu, "velocity": TwistWithCovarianceStamped}
 
 
 class SimulatorNode(Node):
@@ -83,7 +81,7 @@ class SimulatorNode(Node):
         if self.sim.sensors is None:
             self.odom_pubs = [self.create_publisher(Odometry, f"/{nm}/odom", PUBLISH_QOS) for nm in names]
         else:
-            self.sensor_pubs = [{kind: self.create_publisher(SENSOR_TYPES[kind], f"/{nm}/{topic}", PUBLISH_QOS)
+            self.sensor_pubs = [{kind: self.create_publisher(msg.SENSOR_TYPES[kind], f"/{nm}/{topic}", PUBLISH_QOS)
                                  for kind, topic in msg.SENSOR_TOPICS.items()} for nm in names]
             self.odom_pubs = [pubs[PACER] for pubs in self.sensor_pubs]
         # for a recorder: one message per step for the whole fleet, not three per vessel
