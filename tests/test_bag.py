@@ -551,7 +551,7 @@ def _record_sensed(tmp_path, circle_path, duration: float, preset: str):
 
 def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_them(tmp_path, circle_path):
     """sensors: standalone with the EKF: the bag holds every fix (NavSatFix at the scenario's
-    datum, stamped when measured) and every step's filtered odometry with covariance; decoded
+    datum, stamped when measured) and the filtered odometry with covariance at its 10 Hz; decoded
     independently they are the headless run's samples and estimates, and analyze gives the live
     metrics."""
     from usv_transport.frames import geodetic_to_enu
@@ -578,8 +578,10 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     for (vessel, k), xy in fixes.items():
         got[k, names.index(vessel)] = xy
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)       # (the fix as sent, before its lat/lon trip)
-    est = np.array([[filtered[(nm, k)] for nm in names] for k in range(s.steps)])
-    ref = headless.sensing["estimate"].copy()
+    every = round(0.1 / s.control_period)                        # controller_node.FILTERED_RATE
+    assert sorted({k for _, k in filtered}) == list(range(0, s.steps, every))
+    est = np.array([[filtered[(nm, k)] for nm in names] for k in range(0, s.steps, every)])
+    ref = headless.sensing["estimate"][::every].copy()
     ref[..., 2] = np.arctan2(np.sin(ref[..., 2]), np.cos(ref[..., 2]))
     np.testing.assert_allclose(est, ref, rtol=0, atol=1e-12)
     assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)
@@ -591,7 +593,10 @@ def test_analyze_draws_the_sensing_figure_from_a_sensed_bag(tmp_path, circle_pat
     scen, bag = _record_sensed(tmp_path, circle_path, 1.0, "rtk")
     run = load_run(bag)
     h = run_headless(load_scenario(scen))
-    np.testing.assert_allclose(run.estimate[:, :, :2], h.sensing["estimate"][:, :, :2], rtol=0, atol=1e-12)
+    recorded = np.isfinite(run.estimate[:, 0, 0])
+    assert np.array_equal(np.nonzero(recorded)[0], np.arange(0, len(recorded), 10))     # 10 Hz
+    np.testing.assert_allclose(run.estimate[recorded, :, :2], h.sensing["estimate"][recorded, :, :2], rtol=0,
+                               atol=1e-12)
     has = np.isfinite(h.sensing["gnss"][:, :, 0])
     assert has.sum() == 3 * 10 and np.array_equal(np.isfinite(run.fixes[:, :, 0]), has)
     paths = figures(run, tmp_path)

@@ -100,6 +100,23 @@ def test_a_bad_json_path_stops_a_study_before_it_runs(tmp_path, monkeypatch, cap
     assert capsys.readouterr().err == f"error: --json {tmp_path / 'no' / 'r.json'}: its folder does not exist\n"
 
 
+def test_the_sensed_speed_ratio_is_the_median_of_its_pairs(repo, tmp_path, monkeypatch):
+    """bench.py's sensed_rtf_ratio_*: each pair is a paper-mode run then a sensed run; the key
+    is the median of the pairs' ratios, a failed run's pair left out, and the table prints
+    every run."""
+    from tools.perf import bench
+    monkeypatch.setattr(bench, "headless_rtf", lambda path, kernels: 30.0)
+    rtfs = iter([6.0, 5.0, 4.0, 3.8, 6.0, None, 5.0, 4.5, 6.0, 4.8])     # paper, sensed, paper, ...
+    seen = []
+    res = bench.sensed_rows(lambda key, fn, repo_, path, tmp, **kw: seen.append(path.name) or next(rtfs), repo,
+                            "circle_parallel", 2.0, tmp_path)
+    assert seen == ["circle_parallel_2.yaml", "circle_parallel_2_sensed.yaml"] * bench.SENSED_PAIRS
+    assert res["sensed_rtf_ratio_circle_parallel"] == pytest.approx(0.5 * (5 / 6 + 4.5 / 5))
+    assert res["sensed_lockstep_multiprocess_rtf_circle_parallel"] == pytest.approx(4.65)
+    both = {**res, **{k.replace("circle_parallel", "straight_triangle"): v for k, v in res.items()}}
+    assert "sensed 5.0x, 3.8x, failed, 4.5x, 4.8x" in bench.sensed_report(both)
+
+
 def test_a_script_reads_a_relative_path_from_where_it_was_run(repo, tmp_path):
     """recorder_study.sh changes to the repository root; --report FILE is still the
     caller's FILE."""

@@ -118,6 +118,12 @@ def test_unknown_parameter_is_an_error(circle_path):
                 FollowerNode(context=ctx, namespace="/follower_2",
                              parameter_overrides=[Parameter("scenario", value=str(circle_path)),
                                                   Parameter("vessel", value="follower_1")])
+            for rate, says in ((30.0, "'filtered_rate' = 30 Hz: must be the control rate 100 Hz divided by a "
+                                      "whole number"), (200.0, "parameter 'filtered_rate'")):
+                with pytest.raises(NodeSetupError, match=says):
+                    FollowerNode(context=ctx, namespace="/follower_1",
+                                 parameter_overrides=[Parameter("scenario", value=str(circle_path)),
+                                                      Parameter("filtered_rate", value=rate)])
         finally:
             rclpy.try_shutdown(context=ctx)
 

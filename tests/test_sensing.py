@@ -250,6 +250,28 @@ def test_a_late_sample_is_applied_at_its_own_stamp():
     np.testing.assert_allclose(a.P, P, rtol=1e-9, atol=1e-15)
 
 
+def test_a_sample_that_comes_again_is_applied_once():
+    """One sample per sensor and step: a fix re-sent a step later (the same measurement)
+    replaces the first in the filter's ring, so the filter holds what it holds with it once;
+    a sample from before the filter started is dropped."""
+    suite = _suite(gnss=dict(latency=0.0, rate=100.0))
+    p, x0, std = est.VesselParams(), np.array([[0.0, 0.0, 0.3, 0.5, 0.0, 0.0]]), np.full(6, 0.3)
+    from usv_sim.core.sensors import Delivery
+    fix = {"gnss": (3, np.ones(1, bool), np.array([[0.4, -0.2]]))}
+    once, twice = EKF(p, suite, DT, x0, std, (3, 1, 3), 10), EKF(p, suite, DT, x0, std, (3, 1, 3), 10)
+    for k in range(8):
+        once.step(k, Delivery(k, 1, fix if k == 3 else {}))
+        twice.step(k, Delivery(k, 1, fix if k in (3, 4) else {}))
+        for f in (once, twice):
+            f.commanded(np.array([[1.0, 0.1]]))
+    np.testing.assert_array_equal(once.z, twice.z)
+    np.testing.assert_array_equal(once.P, twice.P)
+    late, fresh = EKF(p, suite, DT, x0, std, (3, 1, 3), 10), EKF(p, suite, DT, x0, std, (3, 1, 3), 10)
+    late.step(5, Delivery(5, 1, fix))                     # measured at 3, before the filter's first step
+    fresh.step(5, None)
+    np.testing.assert_array_equal(late.z, fresh.z)
+
+
 def test_a_bad_sample_or_command_never_makes_a_nan():
     f = EKF(est.VesselParams(), PRESETS["rtk"], DT, np.zeros((2, 6)), np.full(6, 0.1), (3, 1, 3), 10)
     from usv_sim.core.sensors import Delivery

@@ -10,8 +10,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                not recorded)
   sensed_*                     with `sensors: rtk` and the EKF in every controller (docs/sensing.md):
                                sensed_headless_rtf_* and sensed_lockstep_multiprocess_rtf_* (recorded),
-                               and sensed_rtf_ratio_*, that real-time factor over the paper mode's
-                               lockstep_multiprocess_events_rtf_* of the same bench run
+                               and sensed_rtf_ratio_*, that real-time factor over the paper mode's: the
+                               median ratio of SENSED_PAIRS pairs of runs, paper then sensed (each run's
+                               value in sensed_pairs_*_runs_*); `--only sensed` measures these alone
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -82,6 +83,7 @@ from usv_formation.inprocess import run_graph
 
 CASES = ("circle_parallel", "straight_triangle")
 PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
+SENSED_PAIRS = 5     # paper/sensed pairs behind sensed_rtf_ratio_*
 RT_PRIORITY = 10     # SCHED_FIFO priority of the *_rt_rtf runs
 # settings that need root, measured where they can be had: key infix -> (multiprocess_rtf
 # keywords, the run_scenario.sh flags, what they do)
@@ -265,6 +267,27 @@ def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Pat
             "overhead_pct": None if rec is None or norec is None else 100.0 * (norec - rec) / norec}
 
 
+def sensed_rows(attempts: Attempts, repo: Path, case: str, duration: float, tmp: Path) -> dict:
+    """The sensed_* keys of one case: the headless real-time factor with RTK sensors and the
+    EKF, and SENSED_PAIRS pairs of recorded multi-process runs, the paper mode then the sensed
+    one: the sensed runs' median, and the median of the pairs' ratios (a pair's two runs
+    follow each other, so a host that drifts over minutes moves both)."""
+    paper, sensed = short_scenario(repo, case, duration, tmp), short_scenario(repo, case, duration, tmp, sensed=True)
+    print(f"  {case}: RTK sensors and the EKF, headless, and {SENSED_PAIRS} pairs of recorded multi-process runs "
+          "(paper mode, sensed) ...", file=sys.stderr, flush=True)
+    res = {f"sensed_headless_rtf_{case}": headless_rtf(sensed, "on")}
+    runs: dict[str, list] = {"paper": [], "sensed": []}
+    for i in range(SENSED_PAIRS):
+        for label, path in (("paper", paper), ("sensed", sensed)):
+            runs[label].append(attempts(f"sensed_pairs_{label}{i}_{case}", multiprocess_rtf, repo, path, tmp,
+                                        tag=f"_pair_{label}{i}"))
+    ratios = [m / p if m and p else None for p, m in zip(runs["paper"], runs["sensed"])]
+    res.update({f"sensed_pairs_paper_runs_{case}": runs["paper"], f"sensed_pairs_sensed_runs_{case}": runs["sensed"],
+                f"sensed_lockstep_multiprocess_rtf_{case}": median(runs["sensed"]),
+                f"sensed_rtf_ratio_{case}": median(ratios)})
+    return res
+
+
 def host_facts() -> dict:
     """What the host was while the bench ran: CPUs, the idle-latency bound in force, scheduling."""
     return {"cpus": os.cpu_count(), "cpu_affinity": sorted(os.sched_getaffinity(0)),
@@ -356,14 +379,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             key = f"lockstep_multiprocess_unrecorded_events_rtf_{case}"
             print(f"  {case}: multi-process (events), not recorded ...", file=sys.stderr, flush=True)
             res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, record=False, tag="_norec")
-            sensed = short_scenario(repo, case, duration, tmp, sensed=True)
-            print(f"  {case}: RTK sensors and the EKF, headless and multi-process (recorded) ...", file=sys.stderr,
-                  flush=True)
-            res[f"sensed_headless_rtf_{case}"] = headless_rtf(sensed, "on")
-            key = f"sensed_lockstep_multiprocess_rtf_{case}"
-            res[key] = attempts(key, multiprocess_rtf, repo, sensed, tmp, tag="_sensed")
-            paper = res[f"lockstep_multiprocess_events_rtf_{case}"]
-            res[f"sensed_rtf_ratio_{case}"] = res[key] / paper if res[key] and paper else None
+            res.update(sensed_rows(attempts, repo, case, duration, tmp))
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -456,6 +472,25 @@ def num(v: float | None, spec: str = ".1f", unit: str = "x") -> str:
     return "failed" if v is None else f"{v:{spec}}{unit}"
 
 
+SENSED_ROWS = [("headless, RTK sensors and the EKF", "sensed_headless_rtf_{}"),
+               (f"multi-process, recorded, RTK and EKF ({SENSED_PAIRS} runs)", "sensed_lockstep_multiprocess_rtf_{}"),
+               ("  over the paper mode's (median of the pairs)", "sensed_rtf_ratio_{}")]
+
+
+def sensed_report(res: dict) -> str:
+    """`--only sensed`: its rows, and each run's real-time factor."""
+    lines = [f"{'':<46}{'circle_parallel':>17}{'straight_triangle':>19}"]
+    for label, key in SENSED_ROWS:
+        spec = ".2f" if "ratio" in key else ".1f"
+        lines.append(f"{label:<46}{num(res[key.format(CASES[0])], spec):>17} {num(res[key.format(CASES[1])], spec):>18}")
+    for case in CASES:
+        lines.append(f"{case}: paper mode " + ", ".join(num(v) for v in res[f"sensed_pairs_paper_runs_{case}"])
+                     + "; sensed " + ", ".join(num(v) for v in res[f"sensed_pairs_sensed_runs_{case}"]))
+    if res.get("failed_keys"):
+        lines.append(f"failed every attempt, no value: {', '.join(res['failed_keys'])}")
+    return "\n".join(lines)
+
+
 def report(res: dict, duration: float) -> str:
     """The bench's table and summary lines (res: measure()'s result, or its JSON)."""
     def cell(key: str, spec: str = ".1f", unit: str = "x") -> str:
@@ -472,11 +507,10 @@ def report(res: dict, duration: float) -> str:
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
             ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
-    rows += [("headless, RTK sensors and the EKF", "sensed_headless_rtf_{}"),
-             ("multi-process, recorded, RTK sensors and the EKF", "sensed_lockstep_multiprocess_rtf_{}"),
-             ("  its ratio to the paper mode's", "sensed_rtf_ratio_{}")]
+    rows += SENSED_ROWS
     for label, key in rows:
-        lines.append(f"{label:<46}{cell(key.format(CASES[0])):>17} {cell(key.format(CASES[1])):>18}")
+        spec = ".2f" if "ratio" in key else ".1f"
+        lines.append(f"{label:<46}{cell(key.format(CASES[0]), spec):>17} {cell(key.format(CASES[1]), spec):>18}")
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
               f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
               f"{num(res['lockstep_multiprocess_rtf'], unit='')} (not recorded "
@@ -546,6 +580,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
+    ap.add_argument("--only", choices=("sensed",), default=None,
+                    help="only the sensed_* keys (both paper cases), in a few minutes")
     args = ap.parse_args(argv)
     json_path = writable_file(args.json) if args.json else None
     if args.json and json_path is None:
@@ -554,10 +590,16 @@ def main(argv: list[str] | None = None) -> int:
     duration = 20.0 if args.quick else 60.0
     domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
     t0 = time.monotonic()
-    res = measure(repo, duration, args.quick, domain, Attempts())
+    attempts = Attempts()
+    if args.only == "sensed":
+        with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
+            res = {k: v for case in CASES for k, v in sensed_rows(attempts, repo, case, duration, Path(d)).items()}
+        res.update(failed_keys=attempts.lost, failed_attempts=attempts.failures)
+    else:
+        res = measure(repo, duration, args.quick, domain, attempts)
     res["bench_wall_s"] = time.monotonic() - t0
     res["host"] = host_facts()
-    print("\n" + report(res, duration))
+    print("\n" + (sensed_report(res) if args.only else report(res, duration)))
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")
     return 1 if res["failed_keys"] else 0

@@ -261,8 +261,9 @@ def figures(run: Run, out: Path, other: Run | None = None) -> list[Path]:
             has = np.isfinite(run.fixes[:, i, 0])
             ax.plot(run.t[has], np.linalg.norm(run.fixes[has, i] - run.state[has, i, :2], axis=1), ".", ms=2,
                     color="C3", label="GNSS fix error")
-            ax.plot(run.t, np.linalg.norm(run.estimate[:, i, :2] - run.state[:, i, :2], axis=1), lw=1, color="C0",
-                    label="estimate error (odom/filtered)")
+            est = np.isfinite(run.estimate[:, i, 0])              # (odom/filtered comes at its own rate)
+            ax.plot(run.t[est], np.linalg.norm(run.estimate[est, i, :2] - run.state[est, i, :2], axis=1), lw=1,
+                    color="C0", label="estimate error (odom/filtered)")
         per_vessel(sensing, "{} [m]", f"Position error of the estimate and of the raw fixes against the truth: {label}",
                    "sensing.png")
 

@@ -17,13 +17,14 @@ A sample that arrives late is applied at its own stamp: the filter keeps its pri
 samples and commands of the last steps, goes back to the sample's step, updates there
 and predicts forward again, every sample of the steps between applied again
 (re-filtering: what a filter that had the sample on time would hold now, at the cost of
-a few predictions per late sample).  A sample whose innovation exceeds 100 standard
-deviations is refused as an outlier.
+a few predictions per late sample).  The ring holds at most one sample per sensor and
+step (one that comes again replaces it), in the order they came.  A sample whose
+innovation exceeds 100 standard deviations is refused as an outlier.
 
-The prediction and the update also run in C (`estimator_native.c`, loaded as the other
-kernels are: usv_sim/core/native.py, `USV_NATIVE`), agreeing with the numpy code below to
-rounding; a node's one-vessel filter spends most of its time in numpy's per-call
-overhead otherwise.
+The whole step also runs in C (`estimator_native.c`, `usv_ekf_step`, loaded as the other
+kernels are: usv_sim/core/native.py, `USV_NATIVE`), on the same ring arrays, agreeing with
+the numpy code below (`_refilter`, the reference) to rounding; a node's one-vessel filter
+spends most of its time in numpy's per-call overhead otherwise.
 
 Every array has a leading axis of vessels (one vessel in a node, all the runs' vessels
 in a Monte Carlo batch).  The covariance is kept symmetric after every operation; a
@@ -58,7 +59,18 @@ _F_VARIABLE = np.array([X * NZ + PSI, X * NZ + U, X * NZ + V, Y * NZ + PSI, Y * 
 _C_SOURCE = Path(__file__).resolve().parent / "estimator_native.c"
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
 _SIGNATURES = {"usv_ekf_predict": (None, [_I, _D, _P, _D, _P, _P, _P, _P, _P, _P, _P, _P]),
-               "usv_ekf_update": (None, [_I, _I, _P, _P, _P, _P, _D, _P, _P])}
+               "usv_ekf_step": (_I, [_P, _I, _I, _I])}
+
+
+class _Filter(ctypes.Structure):
+    """estimator_native.c's `filter`: the constants and arrays of one EKF."""
+    _fields_ = ([(f, _I) for f in ("n", "L", "velocity_world")] + [(f, _D) for f in ("h", "a_gnss", "gate")]
+                + [(f, _P) for f in ("prm", "Q", "F0", "Rd", "bounds", "hist_z", "hist_P", "hist_tau", "count",
+                                     "kind", "mask", "value", "z", "P", "F", "z_out", "P_out")])
+
+
+KINDS = ("gnss", "heading", "gyro", "velocity")       # their codes in the C kernel: the index
+KIND_CODES = {kd: i for i, kd in enumerate(KINDS)}
 
 
 def native_lib():
@@ -107,12 +119,17 @@ class EKF:
                    "gyro": _rows(1, [(0, R), (0, BR)]), "velocity": _rows(2, [(0, U), (1, V)])}
         self.R = {"gnss": np.eye(2) * gn.noise_std ** 2, "heading": np.eye(1) * hd.noise_std ** 2,
                   "gyro": np.eye(1) * gy.noise_std ** 2, "velocity": np.eye(2) * suite.velocity.noise_std ** 2}
-        self.L = max_latency_steps + 2
-        self.hist_z = np.zeros((self.L, n, NZ))
-        self.hist_P = np.zeros((self.L, n, NZ, NZ))
-        self.hist_tau = np.zeros((self.L, n, 2))
-        self.hist_meas: list[list] = [[] for _ in range(self.L)]     # the samples of each step
-        self.k = -1
+        # the ring of the last L steps (slot i % L): priors, commands, and each step's samples
+        # (at most one per sensor, in the order they came: count, kinds by KIND_CODES, masks, values)
+        self.L = L = max_latency_steps + 2
+        self.hist_z = np.zeros((L, n, NZ))
+        self.hist_P = np.zeros((L, n, NZ, NZ))
+        self.hist_tau = np.zeros((L, n, 2))
+        self.m_count = np.zeros(L, np.int32)
+        self.m_kind = np.zeros((L, len(KINDS)), np.int32)
+        self.m_mask = np.zeros((L, len(KINDS), n), np.uint8)
+        self.m_value = np.zeros((L, len(KINDS), n, 2))
+        self.k = self.k0 = -1
         self.repairs = np.zeros(n, int)
         if self._lib is not None:
             self._buffers()
@@ -121,6 +138,7 @@ class EKF:
     def _f(self, z: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """z(k+1) by Euler: eq. (1)-(3), nominal model, the estimated disturbance."""
         p, h = self.p, self.dt
+        tau = np.where(np.isfinite(tau), tau, 0.0)      # a non-finite command: zero thrust, as the actuators make it
         psi, u, v, r = z[:, PSI], z[:, U], z[:, V], z[:, R]
         c, s = np.cos(psi), np.sin(psi)
         d1, d2, d3 = p.damping(u, v, r)
@@ -163,12 +181,19 @@ class EKF:
     def _buffers(self) -> None:
         """The C calls' arrays, allocated once, and their addresses."""
         n = self.n
-        shapes = dict(z=(n, NZ), P=(n, NZ, NZ), tau=(n, 2), F=(n, NZ, NZ), z_out=(n, NZ), P_out=(n, NZ, NZ),
-                      nu1=(n, 1), nu2=(n, 2), mask=(n,), H1=(n, 1, NZ), H2=(n, 2, NZ))
-        self._c = {k: np.zeros(sh, np.uint8 if k == "mask" else float) for k, sh in shapes.items()}
-        self._c.update(prm=self._prm, Q=self.Q, F0=self._F0,
-                       **{f"R_{kd}": np.ascontiguousarray(np.diagonal(r)) for kd, r in self.R.items()})
+        shapes = dict(z=(n, NZ), P=(n, NZ, NZ), tau=(n, 2), F=(n, NZ, NZ), z_out=(n, NZ), P_out=(n, NZ, NZ))
+        self._c = {k: np.zeros(sh) for k, sh in shapes.items()}
+        Rd = np.zeros((len(KINDS), 2))
+        for kd, r in self.R.items():
+            Rd[KIND_CODES[kd], :len(r)] = np.diagonal(r)
+        self._c.update(prm=self._prm, Q=self.Q, F0=self._F0, Rd=Rd, bounds=BOUNDS, hist_z=self.hist_z,
+                       hist_P=self.hist_P, hist_tau=self.hist_tau, count=self.m_count, kind=self.m_kind,
+                       mask=self.m_mask, value=self.m_value)
         self._at = {k: a.ctypes.data for k, a in self._c.items()}
+        self._filter = _Filter(n=n, L=self.L, velocity_world=int(self.s.velocity.frame == "world"), h=self.dt,
+                               a_gnss=self.a_gnss, gate=GATE,
+                               **{f: self._at[f] for f, _ in _Filter._fields_[6:]})
+        self._filter_at = ctypes.addressof(self._filter)
 
     def _predict_native(self, z, P, tau):
         c, at = self._c, self._at
@@ -205,13 +230,6 @@ class EKF:
         if kind == "heading":
             nu = wrap(nu)
         Rm = self.R[kind]
-        if self._lib is not None:
-            c, at, m = self._c, self._at, nu.shape[1]
-            c[f"H{m}"][:], c[f"nu{m}"][:], c["mask"][:] = H, nu, mask
-            c["z_out"][:], c["P_out"][:] = z, P          # updated in place there
-            self._lib.usv_ekf_update(self.n, m, at[f"H{m}"], at[f"nu{m}"], at[f"R_{kind}"], at["mask"], GATE,
-                                     at["z_out"], at["P_out"])
-            return c["z_out"].copy(), c["P_out"].copy()
         Ht = np.swapaxes(H, -1, -2)
         PHt = P @ Ht
         S = H @ PHt + Rm
@@ -229,41 +247,72 @@ class EKF:
     def step(self, k: int, delivery: Delivery | None) -> np.ndarray:
         """The estimate at step k (n, 6) after the samples delivered with step k.  Call
         `commanded(tau)` with the step's command before the next step."""
-        while 0 <= self.k < k:        # (more than once if steps were skipped: zero thrust in them)
-            self.z, self.P = self._predict(self.z, self.P, self.hist_tau[self.k % self.L])
-            self.k += 1
-            self._prior(self.k, self.z, self.P)
-        if self.k < 0:
-            self.k = k
-            self._prior(k, self.z, self.P)
-        samples = delivery.samples if delivery is not None else {}
-        samples = {kd: smp for kd, smp in samples.items() if smp[0] > k - self.L}   # (older: out of the window)
-        for kind, (j, mask, value) in samples.items():
-            self.hist_meas[j % self.L].append((kind, mask, value))
+        k_from = self.k
+        if k_from < 0:
+            self.k0 = k_from = k
+            self.hist_z[k % self.L], self.hist_P[k % self.L] = self.z, self.P
+        for i in range(k_from + 1, k + 1):    # (more than one if steps were skipped: zero thrust in them)
+            self.m_count[i % self.L] = 0
+            self.hist_tau[i % self.L] = 0.0
+        # the samples within the window (older ones, or from before the filter started, are dropped)
+        i0 = k
+        for kind, (j, mask, value) in (delivery.samples.items() if delivery is not None else ()):
+            if max(k - self.L, self.k0 - 1) < j <= k:
+                self._store(j, kind, mask, value)
+                i0 = min(i0, j)
         # from the oldest new sample's step: that step's prior, every sample of each step
         # (those applied before and the new ones), predictions in between
-        i0 = min([j for j, _, _ in samples.values()], default=k)
-        z, P = self.hist_z[i0 % self.L], self.hist_P[i0 % self.L]
+        if self._lib is not None:
+            lost = self._step_native(k_from, i0, k)
+            z, P = self._c["z_out"].copy(), self._c["P_out"].copy()
+        else:
+            z, P = self._refilter(k_from, i0, k)
+            lost = True
+        self.k = k
+        self.z, self.P = self._repair(z, P, self.z) if lost else (z, P)
+        return self.z[:, :6].copy()
+
+    def _store(self, j: int, kind: str, mask, value) -> None:
+        """A sample measured at step j into j's slot (a second one of the same sensor replaces it;
+        a non-finite one is ignored by the update)."""
+        slot, code = j % self.L, KIND_CODES[kind]
+        count, kinds = int(self.m_count[slot]), self.m_kind[slot]
+        e = next((e for e in range(count) if kinds[e] == code), count)
+        if e == count:
+            self.m_count[slot] = count + 1
+            kinds[e] = code
+        self.m_mask[slot, e] = mask
+        self.m_value[slot, e, :, :np.shape(value)[1]] = value
+
+    def _refilter(self, k_from: int, i0: int, k: int):
+        """numpy's step (the reference of usv_ekf_step): the priors of k_from + 1 .. i0 (no samples
+        there), then from i0 to k each step's samples and a prediction to the next."""
+        L = self.L
+        z, P = self.z, self.P
+        for i in range(k_from + 1, i0 + 1):
+            z, P = self._predict(z, P, self.hist_tau[(i - 1) % L])
+            self.hist_z[i % L], self.hist_P[i % L] = z, P
+        z, P = self.hist_z[i0 % L], self.hist_P[i0 % L]
         for i in range(i0, k + 1):
             if i > i0:
-                z, P = self._predict(z, P, self.hist_tau[(i - 1) % self.L])
-                self.hist_z[i % self.L], self.hist_P[i % self.L] = z, P
-            for kind, mask, value in self.hist_meas[i % self.L]:
-                z, P = self._update(kind, z, P, mask, value)
-        self.z, self.P = self._repair(z, P, self.z)
-        return self.z[:, :6].copy()
+                z, P = self._predict(z, P, self.hist_tau[(i - 1) % L])
+                self.hist_z[i % L], self.hist_P[i % L] = z, P
+            slot = i % L
+            for e in range(self.m_count[slot]):
+                kind = KINDS[self.m_kind[slot, e]]
+                m = 2 if kind in ("gnss", "velocity") else 1
+                z, P = self._update(kind, z, P, self.m_mask[slot, e].astype(bool), self.m_value[slot, e, :, :m])
+        return z.copy(), P.copy()
+
+    def _step_native(self, k_from: int, i0: int, k: int) -> bool:
+        """usv_ekf_step; whether a vessel is lost (to be repaired)."""
+        self._c["z"][:], self._c["P"][:] = self.z, self.P
+        return self._lib.usv_ekf_step(self._filter_at, k_from, i0, k) > 0
 
     def commanded(self, tau: np.ndarray) -> None:
         """Step k's command (n, 2): what drives the prediction to k + 1 (a non-finite one is
-        zero thrust, as the actuators make it)."""
-        tau = np.asarray(tau, float)
-        self.hist_tau[self.k % self.L] = np.where(np.isfinite(tau), tau, 0.0)
-
-    def _prior(self, i: int, z, P) -> None:
-        """Step i's prediction, before any of its samples; its command zero until told."""
-        self.hist_z[i % self.L], self.hist_P[i % self.L] = z, P
-        self.hist_meas[i % self.L] = []
-        self.hist_tau[i % self.L] = 0.0
+        zero thrust there, as the actuators make it)."""
+        self.hist_tau[self.k % self.L] = tau
 
     def _repair(self, z, P, z_before):
         """A vessel whose covariance lost finiteness or a positive diagonal: back to its

@@ -11,7 +11,7 @@ With sensors (`sensors: rtk | standalone`), it subscribes instead to the vessel'
 topics (messages.py); a step is complete when every sample due in it (by the sensors'
 rates and latencies) is in (usv_transport.lockstep.SensedSteps), and the vessel's estimator
 (core/estimator.py) turns them into the state the law uses, published as
-`odom/filtered` while anything subscribes.
+`odom/filtered` while anything subscribes, at `filtered_rate` (10 Hz unless told).
 
 Steps are identified by their stamp (messages.StepClock).  The same step received
 twice (the simulator's retry) is answered again from a cache, bit for bit; a step
@@ -42,6 +42,9 @@ from ..core.dssmc import GAIN_MAX, TERM_NAMES
 from ..core.estimator import make_estimator
 from ..scenario import load_scenario
 
+_ARRIVED = np.ones(1, bool)  # a sample's mask in a one-vessel Delivery (read, never written)
+FILTERED_RATE = 10.0        # [Hz] odom/filtered by default (every step of the law would add a
+                            # message per vessel and step to what a recorded run writes)
 
 
 class ControllerNode(Node):
@@ -72,6 +75,13 @@ class ControllerNode(Node):
                                          "settable at run time", 0.0, GAIN_MAX, dynamic=True)
                             for g, meta in GAIN_FIELDS.items()}
         self.clock = msg.StepClock(self.scenario.control_period)
+        rate = 1.0 / self.scenario.control_period
+        filtered_rate = p.declare("filtered_rate", min(FILTERED_RATE, rate), "rate [Hz] of odom/filtered "
+                                  "(with sensors): the control rate or a whole fraction of it", 1e-3, rate)
+        self.filtered_every = max(1, round(rate / filtered_rate))
+        if abs(rate / filtered_rate - self.filtered_every) > 1e-6:
+            raise NodeSetupError(f"{node_name}: parameter 'filtered_rate' = {filtered_rate:g} Hz: must be the "
+                                 f"control rate {rate:g} Hz divided by a whole number")
 
         self.cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", PUBLISH_QOS)
         self.desired_pub = self.create_publisher(PoseStamped, "desired_pose", PUBLISH_QOS)
@@ -138,14 +148,14 @@ class ControllerNode(Node):
             self._take_state(k, lambda k=k, entries=entries: self._estimate(k, entries))
 
     def _estimate(self, k: int, entries) -> tuple[float, ...]:
-        delivery = Delivery(k, 1, {kind: (j, np.ones(1, bool), np.array([value], float)) for kind, j, value in entries})
+        delivery = Delivery(k, 1, {kind: (j, _ARRIVED, np.array([value], float)) for kind, j, value in entries})
         repairs = int(self.estimator.repairs[0])
         state = tuple(self.estimator.step(k, delivery)[0].tolist())
         if self.estimator.repairs[0] > repairs:
             self.get_logger().error(f"step {k}: the estimator's covariance lost finiteness or a positive diagonal: "
                                     "reset to its initial covariance and the last finite state "
                                     f"({int(self.estimator.repairs[0])} time(s) so far)")
-        if self.readers(self.filtered_pub, k):
+        if k % self.filtered_every == 0 and self.readers(self.filtered_pub, k):
             self.filtered_pub.publish(msg.filtered_odometry(self.clock.ns(k), self.vessel.name, state,
                                                             self.estimator.covariance()[0]))
         return state

@@ -180,9 +180,11 @@ class FleetSensors:
                 uv = np.column_stack([uv[:, 0] * c - uv[:, 1] * sn, uv[:, 0] * sn + uv[:, 1] * c])
             values["velocity"] = uv + s.velocity.noise_std * z[:, 7:9]
         for kind, val in values.items():
-            outage = max(self.timing[kind][2], 1)
-            start = (self.out_until[kind] < k) & (u[:, KINDS.index(kind)] < s.sensor(kind).dropout_probability)
-            self.out_until[kind] = np.where(start, k + outage - 1, self.out_until[kind])
+            p = s.sensor(kind).dropout_probability
+            if p > 0.0:                  # (else no outage ever starts)
+                outage = max(self.timing[kind][2], 1)
+                start = (self.out_until[kind] < k) & (u[:, KINDS.index(kind)] < p)
+                self.out_until[kind] = np.where(start, k + outage - 1, self.out_until[kind])
             self.queue[kind].append((k, self.out_until[kind] < k, val))
         # the biases move on to the next step
         self.b_gnss = self.a_gnss * self.b_gnss + math.sqrt(1.0 - self.a_gnss ** 2) * s.gnss.bias_std * z[:, 0:2]
