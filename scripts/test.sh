@@ -5,6 +5,7 @@
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 cd "$ROOT"
+"$ROOT/scripts/setup_browser.sh"     # Chromium for the HTML report's browser tests
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 set +e
 python -m pytest -q -p no:cacheprovider --timeout=600 "${@:-tests}"

@@ -587,6 +587,21 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)
 
 
+def test_analyze_writes_the_html_report_of_a_bag(tmp_path, circle_path):
+    """analyze --html: one page with the bag's metrics, its scenario file (the bag's
+    attachment), the command that recorded it and this analysis's, drawn in Chromium."""
+    from test_report import assert_drawn, render
+    from usv_formation import analyze
+    scen, bag = _record_sensed(tmp_path, circle_path, 1.0, "rtk")
+    out = tmp_path / "analysis"
+    assert analyze.main([str(bag), "--out", str(out), "--no-figures", "--html"]) == 0
+    text = (out / "report.html").read_text()
+    assert scen.read_text().strip() in text and "scripts/analyze.sh" in text
+    assert json.loads((out / "metrics.json").read_text())["vessels"]["follower_1"]["steady_rms_error_m"] is not None
+    dom, pixels = render(out / "report.html", "report_bag.png", tmp_path)
+    assert_drawn(dom, pixels, figures=6, lines_at_least=6)
+
+
 def test_analyze_draws_the_sensing_figure_from_a_sensed_bag(tmp_path, circle_path):
     """load_run reads odom/filtered and gnss/fix; the figures include sensing.png."""
     from usv_formation.analyze import figures

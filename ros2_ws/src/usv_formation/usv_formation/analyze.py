@@ -1,4 +1,5 @@
-"""`analyze BAG.mcap [--compare OTHER.mcap] [--out DIR]`: metrics and figures from a bag.
+"""`analyze BAG.mcap [--compare OTHER.mcap] [--out DIR] [--no-figures] [--html]`: metrics and
+figures from a bag.
 
 Reads a recorded run without a live ROS graph and
   * recomputes metrics.json from the true state and the applied commands
@@ -10,7 +11,9 @@ Reads a recorded run without a live ROS graph and
     surge force and yaw moment (Fig. 5/10) and, with --compare, the position error
     of the two runs (Fig. 6/11; e.g. with and without LVTD); with sensors, the
     estimate's and the GNSS fixes' errors against the truth (`odom/filtered`,
-    `gnss/fix`: sensing.png).
+    `gnss/fix`: sensing.png);
+  * with --html, writes DIR/report.html: the metrics, the same figures as zoomable plots,
+    the scenario file the bag carries and the command that recorded it (report.py).
 A truncated or damaged bag, or the bag of a run that stopped early (Ctrl-C), is analyzed
 as far as it goes, with a warning and exit code 4.
 A split bag (`run_scenario.sh --split-bag`) is given by the name it was recorded as,
@@ -288,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compare", default=None, help="a second bag (e.g. the same scenario without LVTD)")
     ap.add_argument("--out", default=None, help="output folder (default: <bag folder>/analysis)")
     ap.add_argument("--no-figures", action="store_true", help="write metrics.json only, no figures")
+    ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
     args = ap.parse_args(argv)
     try:
         run = load_run(args.bag)
@@ -322,7 +326,22 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures:
         for p in figures(run, out, other):
             print(f"wrote {p}")
+    if args.html:
+        print(f"wrote {html_report(run, m, args.bag, out / 'report.html', argv)}")
     return 4 if incomplete else 0
+
+
+def html_report(run: Run, metrics: dict, bag_path, page: Path, argv) -> Path:
+    """report.html of a bag: its run's command, then this analysis's."""
+    import shlex
+    from .report import run_report, traces_of_run
+    analysis = "scripts/analyze.sh " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    command = f"{run.info.get('command') or '(not recorded)'}\n{analysis}"
+    name = run.info["scenario"]
+    yaml_files = [d for n, d in run.bag.attachments.items() if n.endswith((".yaml", ".yml"))]
+    scenario_text = yaml_files[0].decode(errors="replace") if yaml_files else "(the bag carries no scenario file)"
+    return run_report(page, f"{name}: recorded run {Path(bag_path).name} (LVTD {'on' if run.info['lvtd'] else 'off'})",
+                      traces_of_run(run), metrics, scenario_text, command)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,13 @@
-"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR]`: the headless runner's command line.
+"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html]`: the headless runner's command line.
 
-Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table.
+Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table; with --html
+also DIR/report.html (report.py: metrics, zoomable figures, the scenario, the command).
 Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged.
 """
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 
@@ -26,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     lv.add_argument("--lvtd", dest="lvtd", action="store_true", help="force the LVTD on")
     ap.add_argument("--out", default=None, help="output folder (default: runs/<scenario>[_nolvtd]_headless)")
     ap.add_argument("--quiet", action="store_true", help="print only the summary table")
+    ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -46,6 +49,13 @@ def main(argv: list[str] | None = None) -> int:
     write_metrics(result.metrics, out / "metrics.json")
     write_timeseries_csv(result, out / "timeseries.csv")
     print(summary_table(result.metrics))
+    if args.html:
+        from pathlib import Path
+        from .report import run_report, traces_of_result
+        command = "scripts/simulate.sh " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+        page = run_report(out / "report.html", f"{scenario.name}: headless run (LVTD {'on' if lvtd else 'off'})",
+                          traces_of_result(result), result.metrics, Path(args.scenario).read_text(), command)
+        print(f"wrote {page}")
     if not args.quiet:
         print(f"\n{scenario.duration:g} s simulated in {wall:.2f} s wall "
               f"({scenario.duration / wall:.0f}x real time); wrote {out}/metrics.json, {out}/timeseries.csv")

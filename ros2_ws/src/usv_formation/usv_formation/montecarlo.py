@@ -1,5 +1,5 @@
 """`montecarlo SCENARIO.yaml --runs N [--seed S] [--no-lvtd] [--plant-error F] [--spread M]
-[--no-random-phases] [--workers W] [--out DIR]`: robustness over many runs.
+[--no-random-phases] [--workers W] [--out DIR] [--html]`: robustness over many runs.
 
 Run i uses seed S + i; what each seed draws: plant masses and damping scaled by
 1 + U(-F, F) (default F = 0.2), every initial position moved by U(-M, M) m
@@ -8,7 +8,8 @@ scenario's sensor noise.  Runs are vectorised (core/batch.py) and split over
 `workers` processes (default: the number of cores).
 Writes DIR/summary.json, DIR/runs.csv (one line per run), histograms of settling
 time and steady error (PNG), and DIR/worst/seed_<s>.yaml for the 5 worst runs:
-`scripts/simulate.sh DIR/worst/seed_<s>.yaml` replays one alone.  A run converges
+`scripts/simulate.sh DIR/worst/seed_<s>.yaml` replays one alone.  With --html, also
+DIR/report.html: the summary, zoomable histograms, the scenario and the command (report.py).  A run converges
 when every vessel's steady RMS error is below the settling band and finite.
 Replays agree with the batch to rounding for converging runs; a diverging run is
 chaotic, so numpy's and libm's last-bit differences grow and its replay diverges
@@ -67,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-random-phases", dest="random_phases", action="store_false", default=True)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
     args = ap.parse_args(argv)
     if not 1 <= args.runs <= 1_000_000:
         print(f"error: --runs must be in 1..1000000, got {args.runs}", file=sys.stderr)
@@ -133,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
                "worst_seeds": worst, "wall_time_s": wall, "workers": workers}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _histograms(out, settle[settled], rms, base.name, lvtd, band)
+    if args.html:
+        _html(out, summary, settle[settled], rms, data, sys.argv[1:] if argv is None else argv)
     median = summary["settling_time_s"]["median"]
     print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {workers} process(es): "
           f"{converged.mean() * 100:.1f} % converged; settling median "
@@ -141,6 +145,23 @@ def main(argv: list[str] | None = None) -> int:
           f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
     print(f"converged: {summary['convergence_rule']} (steady window: the last {summary['steady_window_s']:g} s)")
     return 0
+
+
+def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
+    import shlex
+    from .report import histogram, summary_list, write_report
+    rows = {"runs": summary["runs"], "converged": f"{summary['converged_share'] * 100:.1f} %",
+            "convergence rule": summary["convergence_rule"],
+            **{f"settling time {q} [s]": summary["settling_time_s"][q] for q in ("median", "p90", "max")},
+            **{f"steady RMS error {q} [m]": summary["steady_rms_error_m"][q] for q in ("median", "p90", "max")},
+            "worst seeds": ", ".join(map(str, summary["worst_seeds"]))}
+    figs = [histogram("Formation settling time (converged runs)", settle, "settling time [s]"),
+            histogram(f"Formation steady RMS error (dashed: the {summary['band_m']:g} m band)", rms,
+                      "steady RMS error [m]", summary["band_m"])]
+    page = write_report(out / "report.html", f"Monte Carlo: {summary['scenario']}, {summary['runs']} runs "
+                        f"(LVTD {'on' if summary['lvtd'] else 'off'})", [("Summary", summary_list(rows))], figs,
+                        yaml.safe_dump(data, sort_keys=False), "scripts/montecarlo.sh " + " ".join(map(shlex.quote, argv)))
+    print(f"wrote {page}")
 
 
 def _histograms(out: Path, settle, rms, name, lvtd, band) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from .writer import piece_path
@@ -39,6 +39,7 @@ class BagContents:
     schemas: dict[str, str] = field(default_factory=dict)          # type -> schema text
     channel_metadata: dict[str, dict] = field(default_factory=dict)
     metadata: dict[str, dict] = field(default_factory=dict)        # metadata records by name
+    attachments: dict[str, bytes] = field(default_factory=dict)    # attachments by name (the scenario file)
     profile: str = ""
     complete: bool = False
     problems: list[str] = field(default_factory=list)
@@ -89,6 +90,8 @@ def read_bag(path: str | Path) -> BagContents:
         out.channel_metadata.update(part.channel_metadata)
         for name, record in part.metadata.items():
             out.metadata.setdefault(name, record)        # run info: the same in every piece
+        for name, data in part.attachments.items():
+            out.attachments.setdefault(name, data)
         for topic, messages in part.messages.items():
             out.messages.setdefault(topic, []).extend(messages)
         out.profile = out.profile or part.profile
@@ -158,5 +161,7 @@ def _take(out: BagContents, rec, channels, schemas) -> None:
             out.messages[ch.topic].append((rec.log_time, rec.data))
     elif isinstance(rec, Metadata):
         out.metadata[rec.name] = dict(rec.metadata)
+    elif isinstance(rec, Attachment):
+        out.attachments[rec.name] = rec.data
     elif isinstance(rec, Header):
         out.profile = rec.profile
