@@ -587,6 +587,48 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)
 
 
+def test_the_bag_holds_the_scene_and_it_matches_the_truth(tmp_path, line_path):
+    """/scene (MarkerArray in `map`, every 10th step): decoded with the MCAP libraries, each
+    hull is centred on the vessel's true position and points along its true heading, each
+    follower's slot is eq. (6) from the leader's true pose, the desired points are the
+    desired_pose messages, the trail ends at the last trail step's true position."""
+    from usv_sim.core.metrics import formation_slots
+    from usv_sim.core.scene import TRAIL_EVERY_S
+    scen, bag, _ = _record(tmp_path, line_path, duration=1.5)
+    s = load_scenario(scen)
+    names = [v.name for v in s.vessels]
+    truth, desired, scenes = {}, {}, {}
+    with open(bag, "rb") as f:
+        for _, channel, message, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            if channel.topic == "/simulator/truth":
+                k = round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / (s.control_period * 1e9))
+                truth[k] = np.array(m.position).reshape(len(names), -1)
+            elif channel.topic.endswith("/desired_pose"):
+                k = round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / (s.control_period * 1e9))
+                desired[(channel.topic.split("/")[1], k)] = (m.pose.position.x, m.pose.position.y)
+            elif channel.topic == "/scene":
+                k = round((m.markers[0].header.stamp.sec * 1e9 + m.markers[0].header.stamp.nanosec) / (s.control_period * 1e9))
+                scenes[k] = {mk.ns: mk for mk in m.markers}
+    assert sorted(scenes) == list(range(0, s.steps, 10))
+    every = round(TRAIL_EVERY_S / s.control_period)
+    for k, markers in scenes.items():
+        x = truth[k]
+        assert all(mk.header.frame_id == "map" for mk in markers.values())
+        sx, sy = formation_slots(x[None], np.array(s.offsets))
+        for i, nm in enumerate(names):
+            hull = np.array([(p.x, p.y) for p in markers[f"{nm}/hull"].points])
+            np.testing.assert_allclose(hull[1:].mean(axis=0), x[i, :2], atol=0.2)      # the outline's points
+            bow = hull[0] - x[i, :2]
+            assert abs(np.arctan2(bow[1], bow[0]) - np.arctan2(np.sin(x[i, 2]), np.cos(x[i, 2]))) < 1e-9
+            d = markers[f"{nm}/desired"].pose.position
+            np.testing.assert_allclose((d.x, d.y), desired[(nm, k)], atol=1e-12)
+            last = markers[f"{nm}/trail"].points[-1]
+            np.testing.assert_allclose((last.x, last.y), truth[k - k % every][i, :2], atol=1e-12)
+            if i > 0:
+                slot = markers[f"{nm}/slot"].pose.position
+                np.testing.assert_allclose((slot.x, slot.y), (sx[0, i], sy[0, i]), atol=1e-12)
+
+
 def test_analyze_writes_the_html_report_of_a_bag(tmp_path, circle_path):
     """analyze --html: one page with the bag's metrics, its scenario file (the bag's
     attachment), the command that recorded it and this analysis's, drawn in Chromium."""

@@ -231,3 +231,27 @@ def test_twist_with_covariance_and_odometry_covariance_both_ways(frame):
     assert back.child_frame_id == "x/base_link" and back.twist.twist.angular.z == ang[2]
     s, p, o, li, an, pc, tc = cdr.read_odometry_cov(odo)
     assert (s, p, o, li, an) == (STAMPS[0], pos, ori, lin, ang) and np.array_equal(tc, cov[::-1])
+
+
+def test_marker_array_bytes_read_back_as_rclpys():
+    """/scene's MarkerArray, hand-written: as long as rclpy's (which differ only in their
+    padding, left unwritten there), and rclpy reads it back as the message built field by field."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+    stamp = 12 * 10**9 + 340_000_000
+    markers = [("leader/hull", 4, (0.0, 0.0), (0.05, 0.0, 0.0), (0.1, 0.35, 0.8, 1.0), [(1.0, 2.0), (3.5, -4.25)]),
+               ("leader/desired", 2, (7.0, -1.5), (0.4, 0.4, 0.4), (1.0, 0.55, 0.0, 0.9), ()),
+               ("f1/force", 0, (0.0, 0.0), (0.08, 0.16, 0.16), (0.85, 0.1, 0.1, 0.9), [(0.0, 0.0), (0.5, 0.25)])]
+    want = MarkerArray()
+    for ns, mtype, (px, py), scale, rgba, pts in markers:
+        m = Marker(ns=ns, id=0, type=mtype, action=Marker.ADD)
+        m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id = 12, 340_000_000, "map"
+        m.pose.position.x, m.pose.position.y, m.pose.orientation.w = px, py, 1.0
+        m.scale.x, m.scale.y, m.scale.z = scale
+        m.color.r, m.color.g, m.color.b, m.color.a = rgba
+        m.points = [Point(x=x, y=y, z=0.0) for x, y in pts]
+        want.markers.append(m)
+    ours = cdr.marker_array_bytes(stamp, "map", markers)
+    assert len(ours) == len(serialize_message(want))
+    # (through rclpy's bytes too: the colours are float32 there)
+    assert deserialize_message(ours, MarkerArray) == deserialize_message(serialize_message(want), MarkerArray)

@@ -394,3 +394,27 @@ def read_joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...]]:
     r.skip_f64(r.count())
     r.skip_f64(r.count())
     return stamp, names, positions
+
+
+def marker_array_bytes(stamp_ns: int, frame_id: str, markers) -> bytes:
+    """visualization_msgs/MarkerArray of plain markers: each (ns, type, position (x, y),
+    scale (3), colour rgba (4), points (m, 2) in the plane), id 0, action ADD, orientation
+    identity, lifetime 0; colors, texture, uv_coordinates, text and mesh empty."""
+    w = Writer()
+    w.u32(len(markers))
+    for ns, mtype, (px, py), scale, rgba, points in markers:
+        w.header(stamp_ns, frame_id).string(ns)
+        w._align(4)
+        w.buf += struct.pack("<3i", 0, mtype, 0)                       # id, type, action ADD
+        w.f64(px, py, 0.0, 0.0, 0.0, 0.0, 1.0, *scale)                   # pose, scale
+        w.buf += struct.pack("<4f", *rgba)                              # (aligned: 8 doubles before)
+        w.buf += struct.pack("<iI", 0, 0)                               # lifetime
+        w.u8(0)                                                         # frame_locked
+        pts = np.asarray(points, dtype="<f8").reshape(-1, 2)
+        w.u32(len(pts)).f64_array(np.column_stack([pts, np.zeros(len(pts))]))
+        w.u32(0).string("")                                             # colors, texture_resource
+        w.header(0, "").string("").u32(0)                               # texture: header, format, data
+        w.u32(0).string("").string("")                                  # uv_coordinates, text, mesh_resource
+        w.string("").u32(0)                                             # mesh_file: filename, data
+        w.u8(0)                                                         # mesh_use_embedded_materials
+    return w.bytes()

@@ -31,6 +31,10 @@ A sample that dropped out comes as a marker at its stamp: a NavSatFix with statu
 STATUS_NO_FIX, an Imu or a twist whose covariance's first element is -1 ("not provided").
 The gyro samples every step with no latency: its messages open each controller's step.
   <vessel>/odom/filtered         nav_msgs/Odometry          the controller's estimate, with covariance
+  /scene                         visualization_msgs/MarkerArray in `map`, every 10th step while
+                                 subscribed: hulls, desired points, trails, slots, disturbance
+                                 arrows, the leader's path (usv_sim.core.scene; namespace
+                                 "<vessel>/<kind>")
 The fleet interface (the `fleet` node, `run_scenario.sh --fleet`): many followers in one
 node, one message each way per step instead of one per vessel (fleet_states, fleet_commands):
   /fleet/odom                    std_msgs/Float64MultiArray [k, then x y psi u v r of every vessel]
@@ -59,6 +63,7 @@ FLEET_TERMS_TOPIC = "/fleet/terms"
 STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r")
 COMMAND_COLUMNS = ("index", "tau_u", "tau_r", "x_d", "y_d")
 TRUTH_TOPIC = "/simulator/truth"
+SCENE_TOPIC = "/scene"
 # per vessel, in this order: true state, true disturbance (force.x, force.y, torque.z of
 # eq. (1)), applied wrench (after the actuator limits)
 TRUTH_FIELDS = STATE_COLUMNS + ("d_u", "d_v", "d_r", "tau_u", "tau_r")
@@ -317,3 +322,25 @@ def filtered_odometry(stamp_ns: int, vessel: str, state, cov6) -> bytes:
     qz, qw = yaw_to_quaternion(psi)
     return cdr.odometry_cov_bytes(stamp_ns, WORLD_FRAME, f"{vessel}/base_link", (x, y, 0.0), (0.0, 0.0, qz, qw),
                                   (u, v, 0.0), (0.0, 0.0, r), pose_cov.ravel(), twist_cov.ravel())
+
+
+# --- the scene ------------------------------------------------------------------------------
+# per kind: (Marker type, line width or point diameter [m], colour r g b a)
+SCENE_STYLE = {"hull": (4, 0.05, (0.10, 0.35, 0.80, 1.0)), "desired": (2, 0.4, (1.0, 0.55, 0.0, 0.9)),
+               "trail": (4, 0.04, (0.10, 0.35, 0.80, 0.5)), "slot": (2, 0.5, (0.2, 0.7, 0.2, 0.6)),
+               "force": (0, 0.08, (0.85, 0.1, 0.1, 0.9)), "path": (4, 0.03, (0.4, 0.4, 0.4, 0.8))}
+
+
+def scene(stamp_ns: int, items) -> bytes:
+    """/scene: usv_sim.core.scene's items [(vessel, kind, points (m, 2))] as a serialized
+    MarkerArray in `map`: LINE_STRIP through the points, SPHERE at its one point, ARROW from
+    points[0] to points[1]; namespace "<vessel>/<kind>", id 0."""
+    markers = []
+    for vessel, kind, pts in items:
+        mtype, size, rgba = SCENE_STYLE[kind]
+        if mtype == 2:                                   # SPHERE: its pose
+            markers.append((f"{vessel}/{kind}", mtype, (float(pts[0][0]), float(pts[0][1])), (size,) * 3, rgba, ()))
+        else:                                            # a line: its width; an arrow: shaft, head, head length
+            scale = (size, 2.0 * size, 2.0 * size) if mtype == 0 else (size, 0.0, 0.0)
+            markers.append((f"{vessel}/{kind}", mtype, (0.0, 0.0), scale, rgba, pts))
+    return cdr.marker_array_bytes(stamp_ns, WORLD_FRAME, markers)

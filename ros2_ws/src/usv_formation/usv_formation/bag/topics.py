@@ -8,7 +8,7 @@ from __future__ import annotations
 import re
 
 from usv_transport.messages import (FILTERED_TOPIC, FLEET_COMMAND_TOPIC, FLEET_STATE_TOPIC, FLEET_TERMS_TOPIC,
-                                    SENSOR_TOPICS, TRUTH_TOPIC)
+                                    SCENE_TOPIC, SENSOR_TOPICS, TRUTH_TOPIC)
 
 VESSEL_TOPICS = {  # relative to /<vessel>: published every step while recorded
     "odom": "nav_msgs/msg/Odometry",
@@ -23,7 +23,7 @@ LEADER_TOPICS = {"formation_state": "trajectory_msgs/msg/MultiDOFJointTrajectory
                  "leader_pose": "geometry_msgs/msg/PoseStamped"}
 # Topics only the recorder reads: their publishers send them only while subscribed
 # (docs/performance.md, "What was tried and rejected"); the rest of the per-step topics also reach a node.
-DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose|/.+/odom/filtered|/fleet/terms"
+DIAGNOSTICS = r"/simulator/truth|/.+/control_terms|/.+/leader_pose|/.+/odom/filtered|/fleet/terms|/scene"
 FLEET = ("", "followers", "all")     # who a fleet node steers: nobody, the followers, everyone
 FLEET_TOPICS = {FLEET_STATE_TOPIC: "std_msgs/msg/Float64MultiArray", FLEET_COMMAND_TOPIC: "std_msgs/msg/Float64MultiArray",
                 FLEET_TERMS_TOPIC: "std_msgs/msg/Float64MultiArray"}
@@ -34,7 +34,7 @@ def expected_topics(scenario, fleet: str = "") -> tuple[dict[str, str], set[str]
     `fleet`: the vessels a fleet node steers ("followers" or "all"): theirs go over the
     fleet topics instead of their own."""
     topics = {"/clock": "rosgraph_msgs/msg/Clock", "/simulator/missed": "std_msgs/msg/Int32MultiArray",
-              TRUTH_TOPIC: "sensor_msgs/msg/JointState"}
+              TRUTH_TOPIC: "sensor_msgs/msg/JointState", SCENE_TOPIC: "visualization_msgs/msg/MarkerArray"}
     steered = {v.name for v in scenario.followers} | ({scenario.leader.name} if fleet == "all" else set())
     if fleet:
         topics.update(FLEET_TOPICS)
@@ -52,7 +52,7 @@ def expected_topics(scenario, fleet: str = "") -> tuple[dict[str, str], set[str]
             topics.update({f"/{v.name}/{t}": ty for t, ty in SAMPLE_TOPICS.items()})
             samples |= {f"/{v.name}/{t}" for t in SAMPLE_TOPICS}
     topics.update({f"/{scenario.leader.name}/{t}": ty for t, ty in LEADER_TOPICS.items()})
-    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed") and t not in samples}
+    per_step = {t for t in topics if t not in ("/clock", "/simulator/missed", SCENE_TOPIC) and t not in samples}
     return topics, per_step
 
 

@@ -166,14 +166,20 @@ def formation_errors(x: np.ndarray, offsets: np.ndarray, leader_desired: np.ndar
     and the leader's error is its distance to its reference point.  Returns (..., V).
     """
     x = np.asarray(x, float)
-    lead = x[..., 0:1, :]
-    c, s = np.cos(lead[..., 2]), np.sin(lead[..., 2])
-    sx = lead[..., 0] + offsets[:, 0] * c - offsets[:, 1] * s
-    sy = lead[..., 1] + offsets[:, 0] * s + offsets[:, 1] * c
+    sx, sy = formation_slots(x, offsets)
     err = np.hypot(x[..., 0] - sx, x[..., 1] - sy)
     desired = np.asarray(leader_desired, float)
     err[..., 0] = np.hypot(x[..., 0, 0] - desired[..., 0], x[..., 0, 1] - desired[..., 1])
     return err
+
+
+def formation_slots(x: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x_s, y_s) (..., V): each vessel's slot by eq. (6) from the leader's true pose (row 0
+    of x (..., V, 6)); the leader's own row is the leader's position (offset (0, 0))."""
+    lead = x[..., 0:1, :]
+    c, s = np.cos(lead[..., 2]), np.sin(lead[..., 2])
+    return (lead[..., 0] + offsets[:, 0] * c - offsets[:, 1] * s,
+            lead[..., 1] + offsets[:, 0] * s + offsets[:, 1] * c)
 
 
 def write_metrics(metrics: dict, path: str | Path) -> None:

@@ -27,6 +27,7 @@ class StepRecord:
     d: np.ndarray | None         # true disturbance d(t_k) (n, 3), if asked for
     applied: np.ndarray          # the wrench the actuators delivered (n, 2)
     missing: np.ndarray          # the vessels given zero thrust (bool, n)
+    desired: np.ndarray          # the desired points scored (n, 2)
 
 
 class Simulation:
@@ -64,7 +65,7 @@ class Simulation:
         x_k, d_k = (x.copy(), self.plant.true_disturbance()) if truth else (None, None)
         applied = self.plant.step(tau)
         self.acc.add(err, applied, missing, formation_err=form)
-        return StepRecord(k, x_k, d_k, applied, missing)
+        return StepRecord(k, x_k, d_k, applied, missing, desired)
 
     def finish(self, lvtd: bool, metrics_path: str, wall_s: float, mode: str, extra: dict | None) -> dict:
         """metrics.json (the headless run's schema) and, beside it, run_info.json (timing)."""

@@ -24,10 +24,12 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray, UInt64
+from visualization_msgs.msg import MarkerArray
 
 from usv_sim.core.lockstep import StepBarrier
 from usv_sim.core.plant import DivergenceError
 from usv_sim.core.scenario import ScenarioError, load_scenario
+from usv_sim.core.scene import Scene
 from usv_sim.core.sensors import PACER
 from usv_sim.core.simulation import Simulation
 from usv_transport import messages as msg
@@ -62,11 +64,14 @@ class SimulatorNode(Node):
             ("steps", s.steps, "number of control steps to run", 1, 2**62),
             ("clock_every_steps", 10, "publish /clock every this many steps (nodes compute from message "
              "stamps; /clock only drives ROS time)", 1, 1000000),
+            ("scene_every_steps", 10, "publish /scene (MarkerArray) every this many steps while "
+             "subscribed", 1, 1000000),
             ("recorder_max_lag_steps", 300, "lock-step with a recorder: hold the next step while "
              "/recorder/progress is more than this many steps behind (below the publishers' 1000-sample "
              "history)", 1, 900))}
         self.rate, self.startup_timeout, self.cmd_timeout = v["rate"], v["startup_timeout_s"], v["cmd_timeout_s"]
         self.progress_s, self.steps, self.clock_every = v["progress_period_s"], v["steps"], v["clock_every_steps"]
+        self.scene_every = v["scene_every_steps"]
         p.check_overrides()
 
         self.clock = msg.StepClock(s.control_period)
@@ -88,6 +93,9 @@ class SimulatorNode(Node):
         self.truth_pub = self.create_publisher(JointState, msg.TRUTH_TOPIC, PUBLISH_QOS)
         self.truth_names = msg.truth_names(names)
         self.missed_pub = self.create_publisher(Int32MultiArray, "/simulator/missed", PUBLISH_QOS)
+        # the scene for a 3D view (core/scene.py), while something subscribes
+        self.scene_pub = self.create_publisher(MarkerArray, msg.SCENE_TOPIC, PUBLISH_QOS)
+        self.scene = Scene(names, s.offsets, s.control_period, s.waves.length, s.waves.beam)
         self.done_pub = self.create_publisher(UInt64, "/simulator/done", LATCHED)
         self.recorder_ready = not self.wait_for_recorder
         if self.wait_for_recorder:
@@ -175,15 +183,19 @@ class SimulatorNode(Node):
 
     def _advance(self, missing: np.ndarray) -> None:
         """Score step k, integrate to k+1 and publish it (or finish)."""
+        scene = self.barrier.k % self.scene_every == 0 and self.scene_pub.get_subscription_count() > 0
+        truth = self.truth_pub.get_subscription_count() > 0
         try:
-            rec = self.sim.advance(missing, time.monotonic(), truth=self.truth_pub.get_subscription_count() > 0)
+            rec = self.sim.advance(missing, time.monotonic(), truth=truth or scene)
         except DivergenceError as exc:
             self.get_logger().error(str(exc))
             self._finish(exit_code=3)
             return
         # step k's record goes out before step k+1: a split bag cuts files at step boundaries
-        if rec.x is not None:
+        if truth:
             self.truth_pub.publish(msg.truth(self.clock.ns(rec.k), self.truth_names, rec.x, rec.d, rec.applied))
+        if scene:
+            self.scene_pub.publish(msg.scene(self.clock.ns(rec.k), self.scene.add(rec.k, rec.x, rec.desired, rec.d)))
         if missing.any():
             # [step, vessel indices...]: self-describing, whatever order topics arrive in
             self.missed_pub.publish(Int32MultiArray(data=[int(rec.k)] + [int(i) for i in np.nonzero(missing)[0]]))
