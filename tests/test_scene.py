@@ -28,3 +28,15 @@ def test_hull_slot_arrow_and_trail_by_hand():
     np.testing.assert_allclose(items[("f1", "trail")][:, 0], 8.0 + 0.01 * np.array([0, every, 2 * every]))
     assert items[("leader", "path")].shape == (3, 2)
     np.testing.assert_allclose(items[("f1", "desired")], [[9.0, 3.0]])
+
+
+def test_the_trail_keeps_its_period_whatever_the_scene_period():
+    """Shown every 7 steps (scene_every_steps 7): a trail point at the first shown step of
+    each TRAIL_EVERY_S (0, 105, 203 for a 1 s period at 100 Hz)."""
+    dt = 0.01
+    scene = Scene(["leader"], [(0.0, 0.0)], dt, length=1.0, beam=0.4)
+    for k in range(0, 210, 7):
+        x = np.array([[float(k), 0.0, 0.0, 0.0, 0.0, 0.0]])
+        items = {kind: pts for _, kind, pts in scene.add(k, x, x[:, :2], np.zeros((1, 3)))}
+    assert round(TRAIL_EVERY_S / dt) == 100
+    np.testing.assert_allclose(items["trail"][:, 0], [0.0, 105.0, 203.0])

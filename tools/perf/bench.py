@@ -477,12 +477,16 @@ SENSED_ROWS = [("headless, RTK sensors and the EKF", "sensed_headless_rtf_{}"),
                ("  over the paper mode's (median of the pairs)", "sensed_rtf_ratio_{}")]
 
 
+def case_row(label: str, key: str, cell) -> str:
+    """One table row: label, then `cell(key of each case, spec)` (ratios with two decimals)."""
+    spec = ".2f" if "ratio" in key else ".1f"
+    return f"{label:<46}{cell(key.format(CASES[0]), spec):>17} {cell(key.format(CASES[1]), spec):>18}"
+
+
 def sensed_report(res: dict) -> str:
     """`--only sensed`: its rows, and each run's real-time factor."""
     lines = [f"{'':<46}{'circle_parallel':>17}{'straight_triangle':>19}"]
-    for label, key in SENSED_ROWS:
-        spec = ".2f" if "ratio" in key else ".1f"
-        lines.append(f"{label:<46}{num(res[key.format(CASES[0])], spec):>17} {num(res[key.format(CASES[1])], spec):>18}")
+    lines += [case_row(label, key, lambda k, spec: num(res[k], spec)) for label, key in SENSED_ROWS]
     for case in CASES:
         lines.append(f"{case}: paper mode " + ", ".join(num(v) for v in res[f"sensed_pairs_paper_runs_{case}"])
                      + "; sensed " + ", ".join(num(v) for v in res[f"sensed_pairs_sensed_runs_{case}"]))
@@ -508,9 +512,7 @@ def report(res: dict, duration: float) -> str:
             ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
     rows += SENSED_ROWS
-    for label, key in rows:
-        spec = ".2f" if "ratio" in key else ".1f"
-        lines.append(f"{label:<46}{cell(key.format(CASES[0]), spec):>17} {cell(key.format(CASES[1]), spec):>18}")
+    lines += [case_row(label, key, cell) for label, key in rows]
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
               f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
               f"{num(res['lockstep_multiprocess_rtf'], unit='')} (not recorded "

@@ -158,15 +158,19 @@ def position_error(run: Run) -> np.ndarray:
     return np.hypot(run.state[:, :, 0] - desired[:, :, 0], run.state[:, :, 1] - desired[:, :, 1])
 
 
+def formation_error(run: Run) -> np.ndarray:
+    """(K, n): the formation error, each vessel against its slot by eq. (6) from the leader's
+    true pose.  A bag without the slots in its run info (recorded before they were kept)
+    gives the tracking error instead."""
+    offsets = run.info.get("offsets")
+    return formation_errors(run.state, np.array(offsets), held_desired(run)[:, 0]) if offsets else position_error(run)
+
+
 def metrics_of(run: Run) -> dict:
-    """metrics.json of the run, as the live simulator computed it.  A bag without the
-    slots in its run info (recorded before they were kept) scores the formation error as
-    the tracking error."""
+    """metrics.json of the run, as the live simulator computed it."""
     acc = MetricsAccumulator(run.names, [v[1] for v in run.info["vessels"]], run.info["control_period_s"],
                              run.info["band_m"])
-    err = position_error(run)
-    offsets = run.info.get("offsets")
-    form = formation_errors(run.state, np.array(offsets), held_desired(run)[:, 0]) if offsets else err
+    err, form = position_error(run), formation_error(run)
     for k in range(len(run.t)):
         acc.add(err[k], run.tau[k], run.missed[k], formation_err=form[k])
     return acc.result(run.info["scenario"], run.info["lvtd"])
@@ -333,10 +337,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def html_report(run: Run, metrics: dict, bag_path, page: Path, argv) -> Path:
     """report.html of a bag: its run's command, then this analysis's."""
-    import shlex
-    from .report import run_report, traces_of_run
-    analysis = "scripts/analyze.sh " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
-    command = f"{run.info.get('command') or '(not recorded)'}\n{analysis}"
+    from .report import command_line, run_report, traces_of_run
+    command = f"{run.info.get('command') or '(not recorded)'}\n{command_line('analyze.sh', argv)}"
     name = run.info["scenario"]
     yaml_files = [d for n, d in run.bag.attachments.items() if n.endswith((".yaml", ".yml"))]
     scenario_text = yaml_files[0].decode(errors="replace") if yaml_files else "(the bag carries no scenario file)"

@@ -7,7 +7,6 @@ Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 
@@ -51,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     print(summary_table(result.metrics))
     if args.html:
         from pathlib import Path
-        from .report import run_report, traces_of_result
-        command = "scripts/simulate.sh " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+        from .report import command_line, run_report, traces_of_result
+        command = command_line("simulate.sh", argv)
         page = run_report(out / "report.html", f"{scenario.name}: headless run (LVTD {'on' if lvtd else 'off'})",
                           traces_of_result(result), result.metrics, Path(args.scenario).read_text(), command)
         print(f"wrote {page}")

@@ -136,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _histograms(out, settle[settled], rms, base.name, lvtd, band)
     if args.html:
-        _html(out, summary, settle[settled], rms, data, sys.argv[1:] if argv is None else argv)
+        _html(out, summary, settle[settled], rms, data, argv)
     median = summary["settling_time_s"]["median"]
     print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {workers} process(es): "
           f"{converged.mean() * 100:.1f} % converged; settling median "
@@ -148,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
-    import shlex
-    from .report import histogram, summary_list, write_report
+    from .report import command_line, histogram, summary_list, write_report
     rows = {"runs": summary["runs"], "converged": f"{summary['converged_share'] * 100:.1f} %",
             "convergence rule": summary["convergence_rule"],
             **{f"settling time {q} [s]": summary["settling_time_s"][q] for q in ("median", "p90", "max")},
@@ -160,7 +159,7 @@ def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
                       "steady RMS error [m]", summary["band_m"])]
     page = write_report(out / "report.html", f"Monte Carlo: {summary['scenario']}, {summary['runs']} runs "
                         f"(LVTD {'on' if summary['lvtd'] else 'off'})", [("Summary", summary_list(rows))], figs,
-                        yaml.safe_dump(data, sort_keys=False), "scripts/montecarlo.sh " + " ".join(map(shlex.quote, argv)))
+                        yaml.safe_dump(data, sort_keys=False), command_line("montecarlo.sh", argv))
     print(f"wrote {page}")
 
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 import html
 import json
 import math
+import shlex
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,12 +63,9 @@ def traces_of_result(res) -> Traces:
 
 def traces_of_run(run) -> Traces:
     """From analyze.Run (a bag)."""
-    from .analyze import held_desired, position_error
-    desired = held_desired(run)
-    offsets = run.info.get("offsets")
-    form = formation_errors(run.state, np.array(offsets), desired[:, 0]) if offsets else position_error(run)
+    from .analyze import formation_error, held_desired
     has_estimate = np.isfinite(run.estimate[:, :, 0]).any()
-    return Traces(run.names, run.t, run.state, desired, run.tau, run.d_true, run.d_hat, form,
+    return Traces(run.names, run.t, run.state, held_desired(run), run.tau, run.d_true, run.d_hat, formation_error(run),
                   run.estimate if has_estimate else None, run.fixes if has_estimate else None)
 
 
@@ -173,6 +172,12 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th:first-child, td:first-child { text-align: left; }
 pre { background: #f5f5f5; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
 .figure { margin: 1.5em 0; }"""
+
+
+def command_line(script: str, argv: list[str] | None) -> str:
+    """The command a user typed: `scripts/<script> ARGS` (argv: the arguments given to main,
+    or None for the process's own)."""
+    return f"scripts/{script} " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
 
 
 def plotly_js() -> str:

@@ -41,7 +41,7 @@ import numpy as np
 
 from usv_sim.core import native
 from usv_sim.core.model import PARAM_NAMES, VesselParams
-from usv_sim.core.sensors import Delivery, SensorSuite, timing
+from usv_sim.core.sensors import KINDS, Delivery, SensorSuite, timing
 
 NZ = 13
 X, Y, PSI, U, V, R, DU, DV, DR, BX, BY, BPSI, BR = range(NZ)
@@ -69,8 +69,7 @@ class _Filter(ctypes.Structure):
                                      "kind", "mask", "value", "z", "P", "F", "z_out", "P_out")])
 
 
-KINDS = ("gnss", "heading", "gyro", "velocity")       # their codes in the C kernel: the index
-KIND_CODES = {kd: i for i, kd in enumerate(KINDS)}
+KIND_CODES = {kd: i for i, kd in enumerate(KINDS)}     # the sensors' codes in the C kernel
 
 
 def native_lib():
@@ -300,7 +299,7 @@ class EKF:
             slot = i % L
             for e in range(self.m_count[slot]):
                 kind = KINDS[self.m_kind[slot, e]]
-                m = 2 if kind in ("gnss", "velocity") else 1
+                m = len(self.R[kind])                   # the sample's components
                 z, P = self._update(kind, z, P, self.m_mask[slot, e].astype(bool), self.m_value[slot, e, :, :m])
         return z.copy(), P.copy()
 

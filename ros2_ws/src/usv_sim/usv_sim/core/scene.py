@@ -29,7 +29,8 @@ def hull_outline(length: float, beam: float) -> np.ndarray:
 
 
 class Scene:
-    """The scene of one run; `add(k, x, desired, d)` once per scene period, in order."""
+    """The scene of one run; `add(k, x, desired, d)` at the steps shown, in order (a trail point
+    at the first of them in each TRAIL_EVERY_S, whatever the period they come at)."""
 
     def __init__(self, names: list[str], offsets, control_period: float, length: float, beam: float):
         self.names = list(names)
@@ -39,10 +40,12 @@ class Scene:
         self.trails = np.full((TRAIL_POINTS, len(names), 2), np.nan)
         self.path = np.full((TRAIL_POINTS, 2), np.nan)       # the leader's reference, newest last
         self.kept = 0
+        self.next_trail_k = 0
 
     def add(self, k: int, x: np.ndarray, desired: np.ndarray, d: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
         """The items of step k: x (n, 6) true states, desired (n, 2), d (n, 3) true disturbance."""
-        if k % self.trail_every == 0:
+        if k >= self.next_trail_k:
+            self.next_trail_k = (k // self.trail_every + 1) * self.trail_every
             self.trails = np.roll(self.trails, -1, axis=0)
             self.trails[-1] = x[:, :2]
             self.path = np.roll(self.path, -1, axis=0)
