@@ -41,7 +41,7 @@ FILE_LAYER = {
     "test_reliability.py": "integration",
     "test_headless_cli.py": "system", "test_run_scripts.py": "system", "test_faults.py": "system",
     "test_hosts.py": "system",
-    "test_scale.py": "system", "test_report.py": "system",
+    "test_scale.py": "system", "test_report.py": "system", "test_viewer.py": "system",
 }
 # tests of the lab tools, wherever they stand (by name)
 PERF_WORDS = ("bench", "recorder_study", "chain_probe", "cpu_latency", "repeat_test", "soak", "_a_study_",

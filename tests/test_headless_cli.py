@@ -114,7 +114,20 @@ def test_the_sensed_speed_ratio_is_the_median_of_its_pairs(repo, tmp_path, monke
     assert res["sensed_rtf_ratio_circle_parallel"] == pytest.approx(0.5 * (5 / 6 + 4.5 / 5))
     assert res["sensed_lockstep_multiprocess_rtf_circle_parallel"] == pytest.approx(4.65)
     both = {**res, **{k.replace("circle_parallel", "straight_triangle"): v for k, v in res.items()}}
-    assert "sensed 5.0x, 3.8x, failed, 4.5x, 4.8x" in bench.sensed_report(both)
+    assert "sensed 5.0x, 3.8x, failed, 4.5x, 4.8x" in bench.only_report(both, "sensed")
+
+
+def test_the_viewer_cost_is_the_median_of_its_pairs(repo, tmp_path):
+    """bench.py's viewer_rtf_ratio_*: each pair is a run without --view then one with it."""
+    from tools.perf import bench
+    rtfs = iter([6.0, 5.7, 6.0, None, 5.0, 5.0, 6.0, 6.0, 4.0, 3.0])     # without, with, without, ...
+    seen = []
+    res = bench.viewer_rows(lambda key, fn, repo_, path, tmp, **kw: seen.append(kw["view"]) or next(rtfs), repo,
+                            "circle_parallel", 2.0, tmp_path)
+    assert seen == [False, True] * bench.VIEWER_PAIRS
+    assert res["viewer_rtf_ratio_circle_parallel"] == pytest.approx(0.5 * (0.95 + 1.0))
+    both = {**res, **{k.replace("circle_parallel", "straight_triangle"): v for k, v in res.items()}}
+    assert "view 5.7x, failed, 5.0x, 6.0x, 3.0x" in bench.only_report(both, "viewer")
 
 
 def test_a_script_reads_a_relative_path_from_where_it_was_run(repo, tmp_path):

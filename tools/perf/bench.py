@@ -13,6 +13,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
                                and sensed_rtf_ratio_*, that real-time factor over the paper mode's: the
                                median ratio of SENSED_PAIRS pairs of runs, paper then sensed (each run's
                                value in sensed_pairs_*_runs_*); `--only sensed` measures these alone
+  viewer_rtf_ratio_*           the recorded multi-process run with --view and a Foxglove client
+                               subscribed to everything, over the same run without: the median ratio
+                               of VIEWER_PAIRS pairs (viewer_pairs_*_runs_*); `--only viewer`
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -84,6 +87,7 @@ from usv_formation.inprocess import run_graph
 CASES = ("circle_parallel", "straight_triangle")
 PAIRS = 3            # recorded/unrecorded pairs behind recorder_overhead_pct
 SENSED_PAIRS = 5     # paper/sensed pairs behind sensed_rtf_ratio_*
+VIEWER_PAIRS = 5     # without/with --view pairs behind viewer_rtf_ratio_*
 RT_PRIORITY = 10     # SCHED_FIFO priority of the *_rt_rtf runs
 # settings that need root, measured where they can be had: key infix -> (multiprocess_rtf
 # keywords, the run_scenario.sh flags, what they do)
@@ -188,19 +192,21 @@ def sigint_default() -> None:
 def multiprocess_rtf(repo: Path, scenario_path: Path, tmp: Path, executor="events", record=True,
                      rss: dict | None = None, tag="", group=False, fleet: bool | str = False,
                      cpus: str = "", low_latency: bool = False, rt_priority: int = 0,
-                     timeout_s: float | None = None, record_topics: str = "", transport: str = "") -> float:
+                     timeout_s: float | None = None, record_topics: str = "", transport: str = "",
+                     view: bool = False) -> float:
     """Real-time factor of one run_scenario.sh run (fleet: True for --fleet, "leader" for --fleet-leader;
     record_topics: --record-topics; executor, cpus, rt_priority, transport: the launcher's
     USV_* knobs; low_latency: idle CPUs kept polling while the run lasts, cpu_latency.held());
     with `rss`, fills it with the peak RSS [MB] of each
-    node process (sampled every 0.5 s from the simulator's start, the last process started)."""
+    node process (sampled every 0.5 s from the simulator's start, the last process started);
+    `view`: with --view, and a Foxglove client subscribed to every channel from the start."""
     with cpu_latency.held() if low_latency else contextlib.nullcontext():
         return _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, group, fleet, cpus,
-                                 rt_priority, timeout_s, record_topics, transport)
+                                 rt_priority, timeout_s, record_topics, transport, view)
 
 
 def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, group, fleet, cpus, rt_priority,
-                      timeout_s, record_topics, transport) -> float:
+                      timeout_s, record_topics, transport, view) -> float:
     from tools.perf.soak import node_pids, rss_kb
     out = tmp / f"mp_{scenario_path.stem}_{executor}{tag}"
     cmd = [str(repo / "scripts" / "run_scenario.sh"), str(scenario_path), "--out", str(out), "--startup-timeout", "300"]
@@ -208,6 +214,7 @@ def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, grou
     cmd += ["--group-followers"] if group else []
     cmd += {False: [], True: ["--fleet"], "leader": ["--fleet-leader"]}[fleet]
     cmd += ["--record-topics", record_topics] if record_topics else []
+    cmd += ["--view", "--view-port", "0"] if view else []
     env = dict(os.environ, USV_EXECUTOR=executor)
     env.update({k: str(v) for k, v in (("USV_CPUS", cpus), ("USV_RT_PRIORITY", rt_priority),
                                        ("USV_TRANSPORT", transport)) if v})
@@ -217,7 +224,13 @@ def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, grou
     samples: dict[str, list[int]] = {}
     limit_s = RUN_TIMEOUT_S if timeout_s is None else timeout_s
     deadline = time.monotonic() + limit_s
+    client = None
     while proc.poll() is None:
+        if view and client is None:            # connect as soon as the viewer says where
+            client = _view_client(out / "run.log")
+            if client is None:
+                time.sleep(0.05)
+                continue
         if time.monotonic() > deadline:       # stuck (docs/reliability.md): stop it as Ctrl-C would
             proc.send_signal(signal.SIGINT)
             try:
@@ -235,6 +248,11 @@ def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, grou
                 if kb:
                     samples.setdefault(name, []).append(kb)
     log.close()
+    if client is not None:
+        client.close()
+    if proc.returncode == 0 and view and not (client and client.received()):
+        raise RuntimeError(f"run_scenario.sh {scenario_path} --view: the bench's Foxglove client received nothing; "
+                           f"logs in {out}")
     if proc.returncode != 0:
         err = (out / "run.log").read_text()
         why = [x for x in err.splitlines() if x.startswith("[run] error:")]     # the script's own word, if any
@@ -252,6 +270,31 @@ def _multiprocess_rtf(repo, scenario_path, tmp, executor, record, rss, tag, grou
                            + ", ".join(f"{k} {n}" for k, n in worst[:5]) + (", ..." if len(worst) > 5 else "")
                            + f"): not a measurement of the whole graph; logs in {out}")
     return json.loads((out / "run_info.json").read_text())["real_time_factor"]
+
+
+def _view_client(log: Path):
+    """A Foxglove client on the viewer whose address the run's log prints, or None before it does."""
+    import re
+    from tools.perf.foxglove_client import Client
+    m = re.search(r"\[view\] Foxglove: open (ws://\S+)", log.read_text())
+    return Client(m.group(1)) if m else None
+
+
+def viewer_rows(attempts: Attempts, repo: Path, case: str, duration: float, tmp: Path) -> dict:
+    """viewer_rtf_ratio_<case>: VIEWER_PAIRS pairs of recorded multi-process runs of the paper
+    case, without then with --view (and a client subscribed to everything): the median of
+    the pairs' ratios."""
+    paper = short_scenario(repo, case, duration, tmp)
+    print(f"  {case}: {VIEWER_PAIRS} pairs of recorded multi-process runs (without, with --view and a client) ...",
+          file=sys.stderr, flush=True)
+    runs: dict[str, list] = {"plain": [], "view": []}
+    for i in range(VIEWER_PAIRS):
+        for label in ("plain", "view"):
+            runs[label].append(attempts(f"viewer_pairs_{label}{i}_{case}", multiprocess_rtf, repo, paper, tmp,
+                                        tag=f"_vpair_{label}{i}", view=label == "view"))
+    ratios = [v / p if v and p else None for p, v in zip(runs["plain"], runs["view"])]
+    return {f"viewer_pairs_plain_runs_{case}": runs["plain"], f"viewer_pairs_view_runs_{case}": runs["view"],
+            f"viewer_rtf_ratio_{case}": median(ratios)}
 
 
 def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
@@ -380,6 +423,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             print(f"  {case}: multi-process (events), not recorded ...", file=sys.stderr, flush=True)
             res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, record=False, tag="_norec")
             res.update(sensed_rows(attempts, repo, case, duration, tmp))
+            res.update(viewer_rows(attempts, repo, case, duration, tmp))
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -483,13 +527,17 @@ def case_row(label: str, key: str, cell) -> str:
     return f"{label:<46}{cell(key.format(CASES[0]), spec):>17} {cell(key.format(CASES[1]), spec):>18}"
 
 
-def sensed_report(res: dict) -> str:
-    """`--only sensed`: its rows, and each run's real-time factor."""
+VIEWER_ROWS = [(f"--view and a client, over without (median of {VIEWER_PAIRS} pairs)", "viewer_rtf_ratio_{}")]
+
+
+def only_report(res: dict, only: str) -> str:
+    """`--only sensed|viewer`: its rows, and each run's real-time factor."""
+    rows, a, b = {"sensed": (SENSED_ROWS, "paper", "sensed"), "viewer": (VIEWER_ROWS, "plain", "view")}[only]
     lines = [f"{'':<46}{'circle_parallel':>17}{'straight_triangle':>19}"]
-    lines += [case_row(label, key, lambda k, spec: num(res[k], spec)) for label, key in SENSED_ROWS]
+    lines += [case_row(label, key, lambda k, spec: num(res[k], spec)) for label, key in rows]
     for case in CASES:
-        lines.append(f"{case}: paper mode " + ", ".join(num(v) for v in res[f"sensed_pairs_paper_runs_{case}"])
-                     + "; sensed " + ", ".join(num(v) for v in res[f"sensed_pairs_sensed_runs_{case}"]))
+        lines.append(f"{case}: {a} " + ", ".join(num(v) for v in res[f"{only}_pairs_{a}_runs_{case}"])
+                     + f"; {b} " + ", ".join(num(v) for v in res[f"{only}_pairs_{b}_runs_{case}"]))
     if res.get("failed_keys"):
         lines.append(f"failed every attempt, no value: {', '.join(res['failed_keys'])}")
     return "\n".join(lines)
@@ -511,7 +559,7 @@ def report(res: dict, duration: float) -> str:
             ("ROS lock-step, multi-process, EventsExecutor", "lockstep_multiprocess_events_rtf_{}"),
             ("the same, not recorded", "lockstep_multiprocess_unrecorded_events_rtf_{}"),
             ("ROS lock-step, multi-process, SingleThreaded", "lockstep_multiprocess_single_rtf_{}")]
-    rows += SENSED_ROWS
+    rows += SENSED_ROWS + VIEWER_ROWS
     lines += [case_row(label, key, cell) for label, key in rows]
     lines += ["", f"headline: headless_rtf {num(res['headless_rtf'], unit='')}, lockstep_inprocess_rtf "
               f"{num(res['lockstep_inprocess_rtf'], unit='')}, lockstep_multiprocess_rtf "
@@ -582,8 +630,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
-    ap.add_argument("--only", choices=("sensed",), default=None,
-                    help="only the sensed_* keys (both paper cases), in a few minutes")
+    ap.add_argument("--only", choices=("sensed", "viewer"), default=None,
+                    help="only the sensed_* or the viewer_* keys (both paper cases), in a few minutes")
     args = ap.parse_args(argv)
     json_path = writable_file(args.json) if args.json else None
     if args.json and json_path is None:
@@ -593,15 +641,16 @@ def main(argv: list[str] | None = None) -> int:
     domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
     t0 = time.monotonic()
     attempts = Attempts()
-    if args.only == "sensed":
+    if args.only:
+        rows = {"sensed": sensed_rows, "viewer": viewer_rows}[args.only]
         with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
-            res = {k: v for case in CASES for k, v in sensed_rows(attempts, repo, case, duration, Path(d)).items()}
+            res = {k: v for case in CASES for k, v in rows(attempts, repo, case, duration, Path(d)).items()}
         res.update(failed_keys=attempts.lost, failed_attempts=attempts.failures)
     else:
         res = measure(repo, duration, args.quick, domain, attempts)
     res["bench_wall_s"] = time.monotonic() - t0
     res["host"] = host_facts()
-    print("\n" + (sensed_report(res) if args.only else report(res, duration)))
+    print("\n" + (only_report(res, args.only) if args.only else report(res, duration)))
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")
     return 1 if res["failed_keys"] else 0

@@ -27,6 +27,7 @@ setup(
             "recorder = usv_formation.nodes.recorder_node:main",
             "replay = usv_formation.nodes.replay_node:main",
             "link_relay = usv_formation.nodes.link_relay:main",
+            "viewer = usv_formation.nodes.viewer_node:main",
         ],
     },
 )

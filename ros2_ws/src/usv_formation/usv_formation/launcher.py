@@ -34,6 +34,7 @@ usage: scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd | --lvtd] [--out DIR] [-
                                [--step-timeout S] [--startup-timeout S] [--in-process]
                                [--group-followers | --fleet | --fleet-leader] [--no-record]
                                [--split-bag S] [--record-topics REGEX] [--netns]
+                               [--view [--view-host H] [--view-port P]]
   --no-lvtd, --lvtd      run without (with) the LVTD, whatever the scenario says
   --out DIR              output folder (default runs/<scenario>[_nolvtd]_ros)
   --realtime [RATE]      step on the wall clock at RATE x real time (default 1) instead of lock-step
@@ -48,6 +49,9 @@ usage: scripts/run_scenario.sh SCENARIO.yaml [--no-lvtd | --lvtd] [--out DIR] [-
   --record-topics REGEX  record only the topics whose whole name matches REGEX
   --netns                each node on a host of its own: network namespaces joined by a bridge, UDP
                          discovery over their subnet (root; the recorder shares the simulator's host)
+  --view                 serve the run live to Foxglove (a viewer node; its address is printed)
+  --view-host H          the viewer's bind address (default 127.0.0.1: this machine only)
+  --view-port P          the viewer's port (default 8765; 0: any free port)
 Research knobs (environment variables): """
 
 # name -> (default, what it sets); each is checked by _tuning() before anything starts
@@ -95,14 +99,17 @@ class Options:
     split: float = 0.0
     record_topics: str = ""
     netns: bool = False
-    command: str = ""              # the command line as given, for the bag's run info
+    view: bool = False
+    view_host: str = "127.0.0.1"
+    view_port: int = 8765
+    command: str = ""             # the command line as given, for the bag's run info
 
 
 def parse_args(argv: list[str]) -> Options:
     o, args = Options(), list(argv)
     flags = {"--no-lvtd": ("lvtd", False), "--lvtd": ("lvtd", True), "--in-process": ("in_process", True),
              "--group-followers": ("group", True), "--fleet": ("fleet", True), "--no-record": ("record", False),
-             "--netns": ("netns", True)}
+             "--netns": ("netns", True), "--view": ("view", True)}
     valued = {"--out": "out", "--step-timeout": "step_timeout", "--startup-timeout": "startup_timeout",
               "--split-bag": "split", "--record-topics": "record_topics"}
     while args:
@@ -117,6 +124,16 @@ def parse_args(argv: list[str]) -> Options:
             o.realtime = True
             if args and re.fullmatch(r"[0-9]*\.?[0-9]+", args[0]):
                 o.rate = float(args.pop(0))
+        elif a in ("--view-host", "--view-port"):
+            if not args:
+                raise UsageError(f"{a} needs a value", usage=True)
+            v = args.pop(0)
+            if a == "--view-host":
+                o.view_host = v
+            elif re.fullmatch(r"[0-9]+", v) and int(v) <= 65535:
+                o.view_port = int(v)
+            else:
+                raise UsageError(f"--view-port must be a whole number in 0..65535 (0: any free port), got '{v}'")
         elif a in valued:
             if not args:
                 raise UsageError(f"{a} needs a value", usage=True)
@@ -137,6 +154,13 @@ def parse_args(argv: list[str]) -> Options:
         raise UsageError("--record-topics is for a recorded run (not with --no-record or --in-process)")
     if o.in_process and o.realtime:
         raise UsageError("--in-process runs lock-step only")
+    if (o.view_host != "127.0.0.1" or o.view_port != 8765) and not o.view:
+        raise UsageError("--view-host and --view-port are for --view")
+    if o.view and o.in_process:
+        raise UsageError("--view serves a run of processes: not with --in-process")
+    if o.view and o.netns:
+        raise UsageError("--view with --netns: the viewer would listen inside a network namespace; "
+                         "run scripts/view.sh on the simulator's host instead")
     if o.in_process and o.netns:
         raise UsageError("--netns puts each process on a host of its own: not with --in-process")
     return o
@@ -269,6 +293,10 @@ def plan(o: Options, t: Tuning, scenario, root: Path, out: Path, bag: Path | Non
                 "--ros-args", "-r", f"__ns:=/{v.name}", *common]
                 + (["-p", "leader_state_topic:=leader_state", "-p", f"leader_timeout_s:={scenario.link['timeout'] / o.rate}"]
                    if relay else [])))
+    if o.view:      # an observer only, at the recorder's priority: it never holds the run
+        procs.append(Process("viewer", t.recorder_prio + exe("usv_formation", "viewer") + [
+            "--ros-args", "-p", "host:='" + o.view_host.replace("'", "''") + "'", "-p", f"port:={o.view_port}",
+            "-p", f"scenario:={o.scenario}", "-p", f"fleet:={fleet}"]))
     procs.append(Process("simulator", t.node_wrap + exe("usv_sim", "simulator") + [
         "--ros-args", "-p", f"scenario:={o.scenario}", *lvtd, "-p", f"metrics_path:={out / 'metrics.json'}",
         "-p", f"realtime:={str(o.realtime).lower()}", "-p", f"rate:={o.rate}",
@@ -294,7 +322,7 @@ def processes_of(o: Options, scenario, bag: bool) -> int:
     if o.in_process:
         return 1
     n = 1 if (o.group or o.fleet) else len(scenario.followers)
-    return n + (0 if o.fleet_leader else 1) + (1 if bag else 0) + 1 + relayed(o, scenario)
+    return n + (0 if o.fleet_leader else 1) + (1 if bag else 0) + 1 + relayed(o, scenario) + o.view
 
 
 def choose_transport(asked: str, n_proc: int) -> tuple[str, str]:
@@ -463,6 +491,13 @@ def launch(o: Options, t: Tuning) -> int:
         except ValueError as exc:
             print(f"error: --record-topics {exc}", file=sys.stderr)
             return 2
+    if o.view:
+        from .viewer import ViewError, check_address
+        try:
+            check_address(o.view_host, o.view_port)
+        except ViewError as exc:
+            print(f"error: --view: {exc}", file=sys.stderr)
+            return 2
     lvtd = scenario.lvtd if o.lvtd is None else o.lvtd
     suffix = "" if lvtd else "_nolvtd"
     out = out_folder(o.out or root / "runs" / f"{scenario.name}{suffix}_ros")
@@ -569,7 +604,7 @@ def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, ho
     signal.signal(signal.SIGTERM, _on_signal)
     try:
         for p in procs:
-            run.start(p, tee=p.name == "simulator")
+            run.start(p, tee=p.name in ("simulator", "viewer"))
         sim = procs[-1]
         sim_rc = sim.popen.wait()
         sim.tee.join(timeout=5)
@@ -586,9 +621,14 @@ def _supervise(o: Options, procs: list[Process], out: Path, bag: Path | None, ho
             if rec.popen.returncode != 0:
                 print(f"[run] warning: the recorder exited with {rec.popen.returncode} "
                       f"(see {out}/logs/recorder.log)", file=sys.stderr)
-        # controllers must still be alive at the end; one that died early is a failure
+        # controllers must still be alive at the end; one that died early is a failure.  The
+        # viewer only looks on: the run is the same without it
+        view = next((p for p in procs if p.name == "viewer"), None)
         failed = [f"{p.name} (exit {p.popen.returncode}, see {out}/logs/{p.name}.log)"
-                  for p in procs if p is not sim and p is not rec and not _alive(p.popen)]
+                  for p in procs if p not in (sim, rec, view) and not _alive(p.popen)]
+        if view is not None and not _alive(view.popen):
+            print(f"[run] warning: the viewer stopped during the run (exit {view.popen.returncode}, see "
+                  f"{out}/logs/viewer.log); the run went on without it", file=sys.stderr)
     except Interrupted:
         print("[run] interrupted: stopping every node", file=sys.stderr, flush=True)
         run.cleanup()
