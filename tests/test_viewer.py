@@ -35,7 +35,8 @@ class LiveRun:
         self.url_ready = threading.Event()
         self.url = ""
         self.out = ""
-        threading.Thread(target=self._read, daemon=True).start()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
 
     def _read(self) -> None:
         for line in self.p.stderr:
@@ -57,8 +58,10 @@ class LiveRun:
             time.sleep(0.05)
 
     def finish(self, timeout: float = 300) -> int:
-        self.out, _ = self.p.communicate(timeout=timeout)
-        time.sleep(0.2)
+        """The exit code, once the run ended and all its stderr is read (by the reader alone)."""
+        self.out = self.p.stdout.read()
+        self.p.wait(timeout=timeout)
+        self.reader.join(timeout=30)
         return self.p.returncode
 
     def stderr(self) -> str:

@@ -16,6 +16,9 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   viewer_rtf_ratio_*           the recorded multi-process run with --view and a Foxglove client
                                subscribed to everything, over the same run without: the median ratio
                                of VIEWER_PAIRS pairs (viewer_pairs_*_runs_*); `--only viewer`
+  montecarlo_vessel_s_per_s_*  Monte Carlo throughput, simulated vessel-seconds per wall second, in
+                               one process and on a local Dask cluster of 2 workers, and
+                               tune_trials_per_hour, the tuner's pace (`--only cluster`, cluster_rows)
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -297,6 +300,43 @@ def viewer_rows(attempts: Attempts, repo: Path, case: str, duration: float, tmp:
             f"viewer_rtf_ratio_{case}": median(ratios)}
 
 
+CLUSTER_RUNS = 100     # Monte Carlo runs behind montecarlo_vessel_s_per_s_*
+TUNE_TRIALS = 4        # trials behind tune_trials_per_hour (TUNE_RUNS runs each)
+TUNE_RUNS = 8
+
+
+def cluster_rows(repo: Path, duration: float, tmp: Path) -> dict:
+    """Monte Carlo throughput (simulated vessel-seconds per wall second) of CLUSTER_RUNS runs
+    of case 2, in one process and on a local Dask cluster of 2 worker processes that this
+    starts, and the tuner's trials per hour (TUNE_TRIALS trials of TUNE_RUNS runs, one process)."""
+    from distributed import LocalCluster
+    from usv_formation import montecarlo, tune
+    case = short_scenario(repo, "straight_triangle", duration, tmp)
+    vessel_s = CLUSTER_RUNS * len(load_scenario(case).vessels) * duration
+    print(f"  Monte Carlo, {CLUSTER_RUNS} runs of {duration:g} s: one process, then a local cluster of 2 workers; "
+          f"the tuner, {TUNE_TRIALS} trials ...", file=sys.stderr, flush=True)
+
+    def timed(*argv) -> float:
+        t0 = time.monotonic()
+        with contextlib.redirect_stdout(sys.stderr):
+            rc = montecarlo.main([str(case), "--runs", str(CLUSTER_RUNS), *argv])
+        if rc != 0:
+            raise RuntimeError(f"montecarlo {' '.join(argv)} exited {rc}")
+        return vessel_s / (time.monotonic() - t0)
+
+    res = {"montecarlo_vessel_s_per_s_one_process": timed("--workers", "1", "--out", str(tmp / "mc1"))}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      host="127.0.0.1") as cluster:
+        res["montecarlo_vessel_s_per_s_local_cluster"] = timed("--cluster", cluster.scheduler_address,
+                                                               "--out", str(tmp / "mc2"))
+    t0 = time.monotonic()
+    rc = tune.main([str(case), "--trials", str(TUNE_TRIALS), "--runs", str(TUNE_RUNS), "--final-runs", "1",
+                    "--out", str(tmp / "tune")])
+    wall = time.monotonic() - t0
+    res["tune_trials_per_hour"] = 3600.0 * TUNE_TRIALS / wall if rc == 0 else None
+    return res
+
+
 def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
     """PAIRS alternating recorded and unrecorded runs: their RTFs, medians (of the runs
     that did not fail) and the overhead [%]."""
@@ -424,6 +464,7 @@ def measure(repo: Path, duration: float, quick: bool, domain: int, attempts: Att
             res[key] = attempts(key, multiprocess_rtf, repo, short, tmp, record=False, tag="_norec")
             res.update(sensed_rows(attempts, repo, case, duration, tmp))
             res.update(viewer_rows(attempts, repo, case, duration, tmp))
+        res.update(cluster_rows(repo, duration, tmp))
         print("  ceiling: the graph's messages with empty callbacks ...", file=sys.stderr, flush=True)
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         why_not = {"lowlat": cpu_latency.unavailable()}          # "" where the tier can run
@@ -543,6 +584,16 @@ def only_report(res: dict, only: str) -> str:
     return "\n".join(lines)
 
 
+def cluster_report(res: dict) -> str:
+    """The Monte Carlo throughput and the tuner's pace."""
+    one, two = res.get("montecarlo_vessel_s_per_s_one_process"), res.get("montecarlo_vessel_s_per_s_local_cluster")
+    ratio = f" ({two / one:.2f} of one process)" if one and two else ""
+    return (f"Monte Carlo, simulated vessel-seconds per wall second: one process {num(one, '.0f', '')}, "
+            f"a local cluster of 2 workers {num(two, '.0f', '')}{ratio}\n"
+            f"tuner: {num(res.get('tune_trials_per_hour'), '.0f', '')} trials per hour ({TUNE_RUNS} runs a trial, "
+            "one process, the final scoring included)")
+
+
 def report(res: dict, duration: float) -> str:
     """The bench's table and summary lines (res: measure()'s result, or its JSON)."""
     def cell(key: str, spec: str = ".1f", unit: str = "x") -> str:
@@ -613,6 +664,7 @@ def report(res: dict, duration: float) -> str:
         lines.append(f"{d:>8}{num(row['headless_ms_per_sim_s'], '.2f', ' ms'):>11}" + "".join(
             f"{num(row[f'{m}_rtf'], '.2f'):>12} {num(row[f'{m}_total_wall_s'], '.1f', ' s'):>9} "
             f"{num(row[f'{m}_fixed_s'], '.1f', ' s'):>7}" for m in ("unrecorded", "recorded")))
+    lines += ["", cluster_report(res)]
     lines += ["", f"montecarlo_1000_runs_s {num(res['montecarlo_1000_runs_s'], unit='')} "
               f"(1000 runs of {res['montecarlo_run_duration_s']:g} s, {os.cpu_count()} cores); "
               f"bench_wall_s {cell('bench_wall_s', '.0f', '')}"]
@@ -630,8 +682,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
-    ap.add_argument("--only", choices=("sensed", "viewer"), default=None,
-                    help="only the sensed_* or the viewer_* keys (both paper cases), in a few minutes")
+    ap.add_argument("--only", choices=("sensed", "viewer", "cluster"), default=None,
+                    help="only the sensed_*, the viewer_* (both paper cases) or the Monte Carlo and tuner keys")
     args = ap.parse_args(argv)
     json_path = writable_file(args.json) if args.json else None
     if args.json and json_path is None:
@@ -641,7 +693,11 @@ def main(argv: list[str] | None = None) -> int:
     domain = int(os.environ.get("USV_BENCH_DOMAIN", os.environ.get("ROS_DOMAIN_ID", "0")))
     t0 = time.monotonic()
     attempts = Attempts()
-    if args.only:
+    if args.only == "cluster":
+        with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
+            res = cluster_rows(repo, duration, Path(d))
+        res.update(failed_keys=[k for k, v in res.items() if v is None], failed_attempts=[])
+    elif args.only:
         rows = {"sensed": sensed_rows, "viewer": viewer_rows}[args.only]
         with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
             res = {k: v for case in CASES for k, v in rows(attempts, repo, case, duration, Path(d)).items()}
@@ -650,7 +706,9 @@ def main(argv: list[str] | None = None) -> int:
         res = measure(repo, duration, args.quick, domain, attempts)
     res["bench_wall_s"] = time.monotonic() - t0
     res["host"] = host_facts()
-    print("\n" + (only_report(res, args.only) if args.only else report(res, duration)))
+    text = cluster_report(res) if args.only == "cluster" else only_report(res, args.only) if args.only \
+        else report(res, duration)
+    print("\n" + text)
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")
     return 1 if res["failed_keys"] else 0

@@ -1,11 +1,12 @@
 """`montecarlo SCENARIO.yaml --runs N [--seed S] [--no-lvtd] [--plant-error F] [--spread M]
-[--no-random-phases] [--workers W] [--out DIR] [--html]`: robustness over many runs.
+[--no-random-phases] [--workers W | --cluster ADDRESS] [--out DIR] [--html]`: robustness over many runs.
 
 Run i uses seed S + i; what each seed draws: plant masses and damping scaled by
 1 + U(-F, F) (default F = 0.2), every initial position moved by U(-M, M) m
 (default 1 m) and heading by U(-0.1, 0.1) rad, random disturbance phases, and the
 scenario's sensor noise.  Runs are vectorised (core/batch.py) and split over
-`workers` processes (default: the number of cores).
+`workers` processes (default: the number of cores), or with --cluster over the workers of a
+Dask scheduler, in chunks of CLUSTER_CHUNK runs (cluster.py); the numbers are the same.
 Writes DIR/summary.json, DIR/runs.csv (one line per run), histograms of settling
 time and steady error (PNG), and DIR/worst/seed_<s>.yaml for the 5 worst runs:
 `scripts/simulate.sh DIR/worst/seed_<s>.yaml` replays one alone.  With --html, also
@@ -23,7 +24,6 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +32,12 @@ import yaml
 from usv_formation.scenario import ScenarioError, load_scenario, parse_scenario, read_scenario_data
 
 from .cli import out_folder
+from .cluster import ClusterError, run_chunks
 from .core.batch import run_batch
 
 
 RULE = "every vessel's steady RMS error finite and below the {band:g} m band"
+CLUSTER_CHUNK = 25        # runs per task on a cluster
 
 
 def _overrides(args) -> dict:
@@ -52,9 +54,25 @@ def _with_overrides(path, overrides: dict) -> dict:
     return data
 
 
-def _worker(job):
-    path, overrides, seeds, lvtd = job
-    return run_batch(parse_scenario(_with_overrides(path, overrides), str(path)), seeds, lvtd)
+def batch_job(job) -> list[dict]:
+    """One task: (scenario data, its source's name, seeds, lvtd) -> run_batch's metrics.  It
+    takes the data, not a file name: a cluster's workers need not see our files."""
+    data, source, seeds, lvtd = job
+    return run_batch(parse_scenario(data, source), seeds, lvtd)
+
+
+def run_seeds(data: dict, source: str, seeds: list[int], lvtd, workers: int, cluster: str | None = None):
+    """(every seed's metrics in seed order, the number of workers): the scenario `data` over
+    `workers` interleaved chunks on this machine, or chunks of CLUSTER_CHUNK on the cluster."""
+    if cluster:
+        from .cluster import cluster_workers
+        n = cluster_workers(cluster)
+        chunks = [seeds[i:i + CLUSTER_CHUNK] for i in range(0, len(seeds), CLUSTER_CHUNK)]
+    else:
+        n = max(1, min(workers, len(seeds)))
+        chunks = [seeds[i::n] for i in range(n)]
+    parts = run_chunks(batch_job, [(data, source, c, lvtd) for c in chunks], n, cluster)
+    return sorted((m for p in parts for m in p), key=lambda m: m["seed"]), n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,10 +84,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plant-error", type=float, default=0.2, help="relative, uniform +- on masses and damping")
     ap.add_argument("--spread", type=float, default=1.0, help="initial position spread [m]")
     ap.add_argument("--no-random-phases", dest="random_phases", action="store_false", default=True)
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--workers", type=int, default=None, help="processes on this machine (default: one per core)")
+    ap.add_argument("--cluster", default=None, metavar="ADDRESS",
+                    help="run on the Dask scheduler at ADDRESS (tcp://host:8786) instead of this machine's cores")
     ap.add_argument("--out", default=None)
     ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
     args = ap.parse_args(argv)
+    if args.cluster and args.workers is not None:
+        print("error: --workers and --cluster: choose one (a cluster has its own workers)", file=sys.stderr)
+        return 2
+    args.workers = args.workers or os.cpu_count() or 1
     if not 1 <= args.runs <= 1_000_000:
         print(f"error: --runs must be in 1..1000000, got {args.runs}", file=sys.stderr)
         return 2
@@ -89,21 +113,25 @@ def main(argv: list[str] | None = None) -> int:
     out = out_folder(args.out or f"runs/montecarlo_{base.name}{'' if lvtd else '_nolvtd'}")
     if out is None:
         return 2
+    if args.cluster:
+        from .cluster import cluster_workers
+        try:
+            cluster_workers(args.cluster)          # it answers, before anything is printed or run
+        except ClusterError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     phases = "random disturbance phases" if args.random_phases else "the scenario's disturbance phases"
     heading = 0.1 if args.spread > 0 else 0.0
     print(f"each run: plant masses and damping x (1 + U(-{args.plant_error:g}, {args.plant_error:g})), initial "
           f"positions + U(-{args.spread:g}, {args.spread:g}) m and headings + U(-{heading:g}, {heading:g}) rad, "
           f"{phases}, the scenario's sensor noise", file=sys.stderr)
     seeds = [args.seed + i for i in range(args.runs)]
-    workers = max(1, min(args.workers, args.runs))
-    chunks = [seeds[i::workers] for i in range(workers)]
     t0 = time.perf_counter()
-    if workers == 1:
-        results = _worker((path, overrides, seeds, lvtd))
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            parts = list(pool.map(_worker, [(path, overrides, c, lvtd) for c in chunks]))
-        results = sorted((m for p in parts for m in p), key=lambda m: m["seed"])
+    try:
+        results, workers = run_seeds(data, str(path), seeds, lvtd, args.workers, args.cluster)
+    except ClusterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - t0
     band = scenario.band_m
     rms = np.array([m["formation"]["steady_rms_error_m"] for m in results], float)
@@ -132,13 +160,14 @@ def main(argv: list[str] | None = None) -> int:
                "settling_time_s": {"median": pct(settle[settled], 50), "p90": pct(settle[settled], 90),
                                    "max": float(settle[settled].max()) if settled.any() else None},
                "steady_rms_error_m": {"median": pct(rms, 50), "p90": pct(rms, 90), "max": float(np.nanmax(rms))},
-               "worst_seeds": worst, "wall_time_s": wall, "workers": workers}
+               "worst_seeds": worst, "wall_time_s": wall, "workers": workers, "cluster": args.cluster}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _histograms(out, settle[settled], rms, base.name, lvtd, band)
     if args.html:
         _html(out, summary, settle[settled], rms, data, argv)
     median = summary["settling_time_s"]["median"]
-    print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {workers} process(es): "
+    where = f"the cluster at {args.cluster} ({workers} worker(s))" if args.cluster else f"{workers} process(es)"
+    print(f"{args.runs} runs of {base.name} (LVTD {'on' if lvtd else 'off'}) in {wall:.1f} s on {where}: "
           f"{converged.mean() * 100:.1f} % converged; settling median "
           f"{'n/a (no run converged)' if median is None else f'{median:.2f} s'}, "
           f"steady RMS median {summary['steady_rms_error_m']['median']:.4f} m, p90 "

@@ -1,0 +1,325 @@
+"""`scripts/tune.sh SCENARIO.yaml --trials N [--runs M] [--objective NAME] [--space SPACE.yaml]
+[--out DIR] [--storage URL] [--cluster ADDRESS] [--final-runs K] [--seed S]`: search the
+controller's gains and options.
+
+Each trial sets the parameters of the search space (a YAML file: a dotted path into the
+scenario file and its range, DEFAULT_SPACE without one) and scores the scenario on an
+M-run Monte Carlo batch (montecarlo.py's draws: ±20 % plant error, ±1 m / ±0.1 rad initial
+spread, random disturbance phases, the scenario's sensors).  Every trial runs the same
+seeds, TUNE_SEED0, TUNE_SEED0 + 1, ... (common random numbers: trials differ only by their
+parameters).  The best trial is then scored again on K fresh runs, seeds S, S + 1, ...
+(montecarlo.sh's, default 0), disjoint from the tuning seeds, so the numbers it reports
+are not tuned to their own seeds.
+
+The search is Optuna's (TPE sampler, median pruner).  Why Optuna: it takes mixed spaces
+(ranges, log ranges, choices such as an option on or off), prunes a trial on its first
+batches, and keeps the study in storage that several processes and machines share (its
+journal file, or any SQL database): a tuning run stopped by Ctrl-C or a crash resumes
+from it with every finished trial kept.  CMA-ES (`cma`) searches continuous spaces only
+and keeps no study.
+
+Writes DIR/study.journal (the study, unless --storage), DIR/best.yaml (the scenario with
+the best parameters), DIR/study.png (every trial's score and the best so far),
+DIR/summary.json, and DIR/final/ (montecarlo.sh's output on the best: histograms, runs).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .cli import caller_path, out_folder
+from .cluster import ClusterError
+from .montecarlo import _overrides, _with_overrides, run_seeds
+from .scenario import ScenarioError, parse_scenario, read_scenario_data
+
+TUNE_SEED0 = 1_000_000          # the tuning seeds; montecarlo.sh's start at 0
+STAGES = 4                      # a trial's batch in this many parts, each a pruning step
+DEFAULT_SPACE = {               # a dotted path into the scenario file: every vessel's "gains.k1"
+    "gains.k1": {"low": 1.0, "high": 10.0},
+    "gains.k2": {"low": 1.0, "high": 10.0},
+    "gains.lambda2": {"low": 5.0, "high": 60.0, "log": True},
+    "gains.eta1": {"low": 0.02, "high": 0.5, "log": True},
+    "gains.eta2": {"low": 0.02, "high": 0.5, "log": True},
+    "controller.lvtd_rr": {"low": 5.0, "high": 60.0, "log": True},
+    "controller.anti_windup": {"choices": [False, True]},
+    "controller.sway_estimate_in_vdot": {"choices": [False, True]},
+}
+
+
+def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
+    rms = np.array([m["formation"]["steady_rms_error_m"] for m in metrics], float)
+    settle = np.array([m["formation"]["settling_time_s"] if m["formation"]["settling_time_s"] is not None
+                       else duration for m in metrics], float)
+    ok = np.isfinite(rms) & (rms < band)
+    tv = np.array([sum(v["tau_r_total_variation"] for v in m["vessels"].values()) for m in metrics], float)
+    return {"converged_share": float(ok.mean()),
+            "rms_p90_m": float(np.percentile(np.where(np.isfinite(rms), rms, 1e3), 90)),
+            "settling_p90_s": float(np.percentile(np.where(ok, settle, duration), 90)),
+            "tau_r_tv_median": float(np.median(np.where(np.isfinite(tv), tv, 1e9)))}
+
+
+# objective -> score of _score_parts' numbers (lower is better); each term is 1 at the
+# robust targets of docs/robust.md (10 cm p90 steady RMS, 30 s p90 settling), and every
+# run that does not converge costs 10 / M
+OBJECTIVES = {
+    "robust": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0,
+    "rms": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10,
+    "settling": lambda p: 10 * (1 - p["converged_share"]) + p["settling_p90_s"] / 30.0,
+}
+
+
+class TuneError(Exception):
+    """Bad input: one line, exit 2."""
+
+
+def read_space(path: str | None) -> dict:
+    """The search space: {dotted path: {low, high[, log]} or {choices: [...]}}, checked."""
+    if path is None:
+        return DEFAULT_SPACE
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise TuneError(f"--space {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    if not isinstance(data, dict) or not data:
+        raise TuneError(f"{path}: a mapping of dotted scenario paths to ranges, e.g. 'gains.k1: {{low: 1, high: 10}}'")
+    for name, r in data.items():
+        where = f"{path}: {name}"
+        if not isinstance(r, dict) or not (set(r) <= {"low", "high", "log"} and {"low", "high"} <= set(r)
+                                           or set(r) == {"choices"}):
+            raise TuneError(f"{where}: give {{low, high}} (and log: true) or {{choices: [...]}}")
+        if "choices" in r:
+            if not isinstance(r["choices"], list) or not r["choices"]:
+                raise TuneError(f"{where}: choices must be a non-empty list")
+            continue
+        lo, hi = r["low"], r["high"]
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in (lo, hi)):
+            raise TuneError(f"{where}: low and high must be numbers, got {lo!r} and {hi!r}")
+        if lo > hi:
+            raise TuneError(f"{where}: low {lo:g} is above high {hi:g}")
+        if r.get("log") and lo <= 0:
+            raise TuneError(f"{where}: a log range needs low > 0, got {lo:g}")
+    return data
+
+
+def apply(data: dict, params: dict) -> dict:
+    """A copy of the scenario data with the parameters set: "gains.X" sets every vessel's
+    gain X, "vessels.NAME.rest" one vessel's, any other path the nested key."""
+    out = json.loads(json.dumps(data))
+    for name, value in params.items():
+        keys = name.split(".")
+        if keys[0] == "gains":
+            targets = [v.setdefault("gains", {}) for v in out["vessels"]]
+            keys = keys[1:]
+        elif keys[0] == "vessels":
+            match = [v for v in out["vessels"] if v.get("name") == keys[1]]
+            if not match:
+                raise TuneError(f"{name}: no vessel named '{keys[1]}' in the scenario")
+            targets, keys = [match[0]], keys[2:]
+        else:
+            targets = [out]
+        for t in targets:
+            for k in keys[:-1]:
+                t = t.setdefault(k, {})
+            t[keys[-1]] = value
+    return out
+
+
+def _check_space(data: dict, space: dict, source: str) -> None:
+    """Every corner of the space is a scenario the parser takes (else the field and bound)."""
+    for pick in ("low", "high"):
+        params = {n: (r["choices"][0] if "choices" in r else r[pick]) for n, r in space.items()}
+        try:
+            parse_scenario(apply(data, params), f"{source} with the space's {pick} values")
+        except ScenarioError as exc:
+            raise TuneError(str(exc)) from None
+
+
+def _suggest(trial, space: dict) -> dict:
+    out = {}
+    for name, r in space.items():
+        if "choices" in r:
+            out[name] = trial.suggest_categorical(name, r["choices"])
+        elif all(isinstance(r[k], int) for k in ("low", "high")) and not r.get("log"):
+            out[name] = trial.suggest_int(name, r["low"], r["high"])
+        else:
+            out[name] = trial.suggest_float(name, float(r["low"]), float(r["high"]), log=bool(r.get("log")))
+    return out
+
+
+def _fingerprint(data: dict, space: dict, objective: str, runs: int) -> str:
+    text = json.dumps({"scenario": data, "space": space, "objective": objective, "runs": runs}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def open_study(storage_url: str, data: dict, space: dict, objective: str, runs: int, seed: int):
+    """The study in `storage_url` (made if new); TuneError if it holds another tuning."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if "://" in storage_url:
+        storage = storage_url
+    else:
+        storage = JournalStorage(JournalFileBackend(storage_url))
+    name = f"tune_{data.get('name', 'scenario')}"
+    fp = _fingerprint(data, space, objective, runs)
+    study = optuna.create_study(study_name=name, storage=storage, load_if_exists=True, direction="minimize",
+                                sampler=optuna.samplers.TPESampler(seed=seed),
+                                pruner=optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0))
+    held = study.user_attrs.get("fingerprint")
+    if held is None:
+        study.set_user_attr("fingerprint", fp)
+        study.set_user_attr("what", {"scenario": data.get("name"), "objective": objective, "runs": runs})
+    elif held != fp:
+        raise TuneError(f"{storage_url}: its study '{name}' tuned {study.user_attrs.get('what')}, another scenario, "
+                        "space, objective or --runs than this one: give another --out or --storage")
+    return study
+
+
+def _plot(study, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if done:
+        n, v = [t.number for t in done], [t.value for t in done]
+        ax.plot(n, v, "o", ms=4, label="trial")
+        ax.plot(n, np.minimum.accumulate(v), "-", label="best so far")
+    pruned = [t.number for t in study.trials if t.state == optuna.trial.TrialState.PRUNED]
+    for x in pruned:
+        ax.axvline(x, color="0.85", lw=0.8, zorder=0)
+    ax.set_xlabel("trial (grey: pruned)")
+    ax.set_ylabel("score (lower is better)")
+    ax.set_yscale("log")
+    ax.legend()
+    ax.set_title(f"{study.study_name}: {len(done)} complete, {len(pruned)} pruned")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(sys.argv[1:] if argv is None else argv)
+    except (TuneError, ClusterError, ScenarioError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("[tune] interrupted: every finished trial is kept in the study; the same command goes on from it",
+              file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="tune", description=__doc__.split("\n")[0])
+    ap.add_argument("scenario")
+    ap.add_argument("--trials", type=int, required=True, help="trials the study should hold when done")
+    ap.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per trial (default 20)")
+    ap.add_argument("--objective", default="robust", help=f"one of {', '.join(OBJECTIVES)} (default robust)")
+    ap.add_argument("--space", default=None, help="the search space (YAML); default: usv_formation.tune.DEFAULT_SPACE")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--storage", default=None, help="the study's storage: a journal file or an SQL URL")
+    ap.add_argument("--cluster", default=None, metavar="ADDRESS", help="run each trial's batch on this Dask scheduler")
+    ap.add_argument("--final-runs", type=int, default=200, help="runs that score the best trial, seeds from --seed")
+    ap.add_argument("--seed", type=int, default=0, help="first seed of the final scoring (and the sampler's seed)")
+    ap.add_argument("--workers", type=int, default=None, help="processes on this machine for a trial's batch (default 1)")
+    args = ap.parse_args(argv)
+    if args.objective not in OBJECTIVES:
+        raise TuneError(f"--objective '{args.objective}': not one of {', '.join(OBJECTIVES)}")
+    if args.trials < 1:
+        raise TuneError(f"--trials must be at least 1, got {args.trials}")
+    if not 1 <= args.runs <= 100_000 or not 1 <= args.final_runs <= 1_000_000:
+        raise TuneError("--runs must be in 1..100000 and --final-runs in 1..1000000")
+    if not 0 <= args.seed < TUNE_SEED0 - args.final_runs:
+        raise TuneError(f"--seed must be in 0..{TUNE_SEED0 - args.final_runs - 1}: the final seeds stay below the "
+                        f"tuning seeds ({TUNE_SEED0} on)")
+    if args.cluster and args.workers is not None:
+        raise TuneError("--workers and --cluster: choose one (a cluster has its own workers)")
+    path = caller_path(args.scenario)
+    ns = argparse.Namespace(plant_error=0.2, spread=1.0, random_phases=True)
+    data = _with_overrides(path, _overrides(ns))
+    base = parse_scenario(data, str(path))
+    space = read_space(str(caller_path(args.space)) if args.space else None)
+    _check_space(data, space, str(path))
+    out = out_folder(args.out or f"runs/tune_{base.name}")
+    if out is None:
+        return 2
+    storage = args.storage or str(out / "study.journal")
+    study = open_study(storage, data, space, args.objective, args.runs, args.seed)
+    score = OBJECTIVES[args.objective]
+    workers = args.workers or 1               # a trial's batch is vectorised: one process does it well
+    seeds = [TUNE_SEED0 + i for i in range(args.runs)]
+    stages = [seeds[i::STAGES] for i in range(min(STAGES, len(seeds)))]
+
+    def objective(trial):
+        import optuna
+        params = _suggest(trial, space)
+        scenario_data = apply(data, params)
+        metrics: list[dict] = []
+        value = None
+        for step, part in enumerate(stages):
+            got, _ = run_seeds(scenario_data, str(path), part, None, workers, args.cluster)
+            metrics += got
+            parts = _score_parts(metrics, base.band_m, base.duration)
+            value = score(parts)
+            trial.report(value, step)
+            if step < len(stages) - 1 and trial.should_prune():
+                raise optuna.TrialPruned()
+        trial.set_user_attr("parts", parts)
+        return value
+
+    import optuna
+    finished = lambda: sum(t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)  # noqa: E731
+                           for t in study.trials)
+    left = args.trials - finished()
+    print(f"[tune] {base.name}: objective {args.objective}, {len(space)} parameters, {args.runs} runs per trial "
+          f"(seeds {seeds[0]}..{seeds[-1]}); the study in {storage} holds {finished()} finished trial(s), "
+          f"{max(left, 0)} to go", file=sys.stderr, flush=True)
+    if left > 0:
+        study.optimize(objective, n_trials=left, catch=(), callbacks=[_progress])
+    _plot(study, out / "study.png")
+    best = study.best_trial
+    best_data = dict(apply(read_scenario_data(path), best.params), name=f"{base.name}_tuned")
+    (out / "best.yaml").write_text(
+        f"# tuned by scripts/tune.sh {' '.join(argv)} (trial {best.number}, score {best.value:.4g} on seeds "
+        f"{seeds[0]}..{seeds[-1]});\n# scored again on seeds {args.seed}..{args.seed + args.final_runs - 1}: "
+        "final/summary.json\n" + yaml.safe_dump(best_data, sort_keys=False))
+    from .montecarlo import main as montecarlo_main
+    final_args = [str(out / "best.yaml"), "--runs", str(args.final_runs), "--seed", str(args.seed),
+                  "--out", str(out / "final")] + (["--cluster", args.cluster] if args.cluster else [])
+    if montecarlo_main(final_args) != 0:
+        return 1
+    final = json.loads((out / "final" / "summary.json").read_text())
+    summary = {"scenario": base.name, "objective": args.objective, "trials": len(study.trials),
+               "complete": sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
+               "pruned": sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials),
+               "tuning_seeds": [seeds[0], seeds[-1]], "best_trial": best.number, "best_score": best.value,
+               "best_params": best.params, "best_parts": best.user_attrs.get("parts"),
+               "final_seeds": [args.seed, args.seed + args.final_runs - 1],
+               "final": {k: final[k] for k in ("converged_share", "settling_time_s", "steady_rms_error_m")}}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"[tune] best: trial {best.number}, score {best.value:.4g}, {best.params}; on the final seeds "
+          f"{final['converged_share'] * 100:.1f} % converged, steady RMS p90 {final['steady_rms_error_m']['p90']:.4f} m; "
+          f"wrote {out}/best.yaml, study.png, summary.json, final/", file=sys.stderr)
+    return 0
+
+
+def _progress(study, trial) -> None:
+    import optuna
+    value = "pruned" if trial.value is None else f"{trial.value:.4g}"
+    done = [t.value for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    best = f"{min(done):.4g}" if done else "none yet"
+    print(f"[tune] trial {trial.number}: {value} (best {best})", file=sys.stderr, flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

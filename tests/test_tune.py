@@ -1,0 +1,127 @@
+"""scripts/tune.sh (usv_formation/tune.py): a study that resumes, refuses another scenario's
+study file, scores the best on seeds it was not tuned on, and one-line errors."""
+import json
+import os
+import signal
+import subprocess
+import threading
+
+import pytest
+import yaml
+
+from usv_formation import tune
+from usv_formation.scenario import load_scenario
+
+SPACE = "gains.k1: {low: 2.0, high: 6.0}\ncontroller.anti_windup: {choices: [false, true]}\n"
+
+
+@pytest.fixture()
+def short(tmp_path, line_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(f"base: {line_path}\nduration: 6.0\n")
+    (tmp_path / "space.yaml").write_text(SPACE)
+    return p
+
+
+def _tune(short, out, *extra):
+    return tune.main([str(short), "--trials", "3", "--runs", "4", "--final-runs", "2", "--space",
+                      str(short.parent / "space.yaml"), "--out", str(out), *extra])
+
+
+def _trials(out):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+    study = optuna.load_study(study_name="tune_straight_triangle",
+                              storage=JournalStorage(JournalFileBackend(str(out / "study.journal"))))
+    return study.trials
+
+
+def test_a_study_writes_the_best_and_resumes(short, tmp_path):
+    out = tmp_path / "t"
+    assert _tune(short, out) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] + summary["pruned"] == 3
+    # the final score's seeds are not the tuning seeds
+    lo, hi = summary["final_seeds"]
+    assert hi < tune.TUNE_SEED0 <= summary["tuning_seeds"][0]
+    best = load_scenario(out / "best.yaml")                    # a scenario the parser takes
+    assert best.name == "straight_triangle_tuned"
+    assert all(v.gains["k1"] == pytest.approx(summary["best_params"]["gains.k1"]) for v in best.vessels)
+    assert best.controller["anti_windup"] == summary["best_params"]["controller.anti_windup"]
+    assert best.plant_error == load_scenario(short).plant_error       # the file, not the batch's draws
+    assert (out / "study.png").stat().st_size > 5000 and (out / "final" / "summary.json").exists()
+    first = [(t.number, t.params, t.value) for t in _trials(out)]
+    # the same command with more trials goes on: the first three are kept as they were
+    assert tune.main([str(short), "--trials", "4", "--runs", "4", "--final-runs", "2", "--space",
+                      str(short.parent / "space.yaml"), "--out", str(out)]) == 0
+    trials = _trials(out)
+    assert len(trials) == 4 and [(t.number, t.params, t.value) for t in trials[:3]] == first
+
+
+def test_a_study_file_of_another_tuning_is_refused(short, tmp_path, capsys, circle_path):
+    out = tmp_path / "t"
+    assert _tune(short, out, "--trials", "1") == 0
+    capsys.readouterr()
+    assert tune.main([str(short), "--trials", "2", "--runs", "5", "--space", str(short.parent / "space.yaml"),
+                      "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "another scenario, space, objective or --runs" in err, err
+
+
+def test_an_interrupted_study_resumes_with_nothing_lost(repo, short, tmp_path):
+    out = tmp_path / "t"
+    cmd = [str(repo / "scripts" / "tune.sh"), str(short), "--trials", "3", "--runs", "4", "--final-runs", "2",
+           "--space", str(short.parent / "space.yaml"), "--out", str(out)]
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=repo)
+    for line in p.stderr:
+        if line.startswith("[tune] trial 0:"):
+            p.send_signal(signal.SIGINT)              # as Ctrl-C, during trial 1
+            break
+    rest = p.stderr.read()
+    assert p.wait(timeout=120) == 130, rest
+    assert "interrupted: every finished trial is kept" in rest and "Traceback" not in rest
+    kept = [(t.number, t.params, t.value) for t in _trials(out) if t.value is not None]
+    assert kept and kept[0][0] == 0
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=repo, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "holds 1 finished trial(s), 2 to go" in r.stderr or "holds 2 finished trial(s), 1 to go" in r.stderr
+    trials = [(t.number, t.params, t.value) for t in _trials(out) if t.value is not None]
+    assert trials[:len(kept)] == kept and len(trials) >= 3
+
+
+def test_two_tuners_share_one_study(short, tmp_path):
+    """Two processes on one journal file at once (as on two machines sharing a folder)."""
+    out = tmp_path / "t"
+    _tune(short, out, "--trials", "1")                   # the study exists, with its fingerprint
+    done = []
+    ths = [threading.Thread(target=lambda: done.append(subprocess.run(
+        [os.environ.get("USV_PYTHON", "python"), "-m", "usv_formation.tune", str(short), "--trials", "3", "--runs", "4",
+         "--final-runs", "2", "--space", str(short.parent / "space.yaml"), "--out", str(out)],
+        capture_output=True, text=True, timeout=600).returncode)) for _ in range(2)]
+    for t in ths:
+        t.start()
+    for t in ths:
+        t.join()
+    assert done == [0, 0]
+    trials = _trials(out)
+    numbers = [t.number for t in trials]
+    assert numbers == list(range(len(trials))) and len(trials) >= 3
+    assert all(t.state.name in ("COMPLETE", "PRUNED") for t in trials)
+
+
+@pytest.mark.parametrize("args, space, expect", [
+    (["--objective", "fastest"], SPACE, "error: --objective 'fastest': not one of robust, rms, settling"),
+    (["--trials", "0"], SPACE, "error: --trials must be at least 1, got 0"),
+    ([], "gains.k1: {low: 6.0, high: 2.0}\n", "space.yaml: gains.k1: low 6 is above high 2"),
+    ([], "gains.k1: {low: 0.0, high: 2.0, log: true}\n", "gains.k1: a log range needs low > 0"),
+    ([], "gains.k1: [1, 2]\n", "gains.k1: give {low, high} (and log: true) or {choices: [...]}"),
+    ([], "gains.k1: {low: -5.0, high: 2.0}\n", "k1"),               # the scenario's own bound on the gain
+])
+def test_bad_input_is_one_line(short, tmp_path, capsys, args, space, expect):
+    (short.parent / "space.yaml").write_text(space)
+    argv = [str(short), "--trials", "2", "--space", str(short.parent / "space.yaml"), "--out", str(tmp_path / "o")]
+    assert tune.main(argv + args) == 2
+    err = capsys.readouterr().err
+    assert expect in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o" / "study.journal").exists()
