@@ -69,14 +69,15 @@ def test_a_study_file_of_another_tuning_is_refused(short, tmp_path, capsys, circ
     assert err.count("\n") == 1 and "another scenario, space, objective or --runs" in err, err
 
 
-def test_an_interrupted_study_resumes_with_nothing_lost(repo, short, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_study_resumes_with_nothing_lost(repo, short, tmp_path, sig):
     out = tmp_path / "t"
     cmd = [str(repo / "scripts" / "tune.sh"), str(short), "--trials", "3", "--runs", "4", "--final-runs", "2",
            "--space", str(short.parent / "space.yaml"), "--out", str(out)]
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=repo)
     for line in p.stderr:
         if line.startswith("[tune] trial 0:"):
-            p.send_signal(signal.SIGINT)              # as Ctrl-C, during trial 1
+            p.send_signal(sig)                        # Ctrl-C (or a kill), during trial 1
             break
     rest = p.stderr.read()
     assert p.wait(timeout=120) == 130, rest

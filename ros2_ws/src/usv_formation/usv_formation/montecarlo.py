@@ -61,9 +61,24 @@ def batch_job(job) -> list[dict]:
     return run_batch(parse_scenario(data, source), seeds, lvtd)
 
 
-def run_seeds(data: dict, source: str, seeds: list[int], lvtd, workers: int, cluster: str | None = None):
+def single_job(job) -> list[dict]:
+    """batch_job's results from one headless run per seed (the C kernels): faster than the
+    numpy batch for a few runs, the same metrics to floating-point rounding."""
+    from .core.runner import run_headless
+    data, source, seeds, lvtd = job
+    scenario = parse_scenario(data, source)
+    out = []
+    for s in seeds:
+        m = run_headless(dataclasses.replace(scenario, seed=int(s)), lvtd).metrics
+        out.append(dict(m, seed=int(s)))
+    return out
+
+
+def run_seeds(data: dict, source: str, seeds: list[int], lvtd, workers: int, cluster: str | None = None,
+              job=None):
     """(every seed's metrics in seed order, the number of workers): the scenario `data` over
-    `workers` interleaved chunks on this machine, or chunks of CLUSTER_CHUNK on the cluster."""
+    `workers` interleaved chunks on this machine, or chunks of CLUSTER_CHUNK on the cluster;
+    `job`: batch_job (default) or single_job."""
     if cluster:
         from .cluster import cluster_workers
         n = cluster_workers(cluster)
@@ -71,7 +86,7 @@ def run_seeds(data: dict, source: str, seeds: list[int], lvtd, workers: int, clu
     else:
         n = max(1, min(workers, len(seeds)))
         chunks = [seeds[i::n] for i in range(n)]
-    parts = run_chunks(batch_job, [(data, source, c, lvtd) for c in chunks], n, cluster)
+    parts = run_chunks(job or batch_job, [(data, source, c, lvtd) for c in chunks], n, cluster)
     return sorted((m for p in parts for m in p), key=lambda m: m["seed"]), n
 
 

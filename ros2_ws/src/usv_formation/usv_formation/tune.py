@@ -3,8 +3,8 @@
 controller's gains and options.
 
 Each trial sets the parameters of the search space (a YAML file: a dotted path into the
-scenario file and its range, DEFAULT_SPACE without one) and scores the scenario on an
-M-run Monte Carlo batch (montecarlo.py's draws: ±20 % plant error, ±1 m / ±0.1 rad initial
+scenario file and its range, DEFAULT_SPACE without one) and scores the scenario on M
+Monte Carlo runs (one headless run per seed, with the C kernels; montecarlo.py's draws: ±20 % plant error, ±1 m / ±0.1 rad initial
 spread, random disturbance phases, the scenario's sensors).  Every trial runs the same
 seeds, TUNE_SEED0, TUNE_SEED0 + 1, ... (common random numbers: trials differ only by their
 parameters).  The best trial is then scored again on K fresh runs, seeds S, S + 1, ...
@@ -28,7 +28,9 @@ import argparse
 import hashlib
 import json
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +38,7 @@ import yaml
 
 from .cli import caller_path, out_folder
 from .cluster import ClusterError
-from .montecarlo import _overrides, _with_overrides, run_seeds
+from .montecarlo import _overrides, _with_overrides, run_seeds, single_job
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
 TUNE_SEED0 = 1_000_000          # the tuning seeds; montecarlo.sh's start at 0
@@ -207,7 +209,24 @@ def _plot(study, path: Path) -> None:
     plt.close(fig)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    # Ctrl-C and SIGTERM end it alike, also when started with SIGINT ignored (a background job);
+    # the caller's handlers come back at the end (tests call main in-process)
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        old = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main_checked(argv)
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def _main_checked(argv: list[str] | None) -> int:
     try:
         return _main(sys.argv[1:] if argv is None else argv)
     except (TuneError, ClusterError, ScenarioError) as exc:
@@ -231,7 +250,7 @@ def _main(argv: list[str]) -> int:
     ap.add_argument("--cluster", default=None, metavar="ADDRESS", help="run each trial's batch on this Dask scheduler")
     ap.add_argument("--final-runs", type=int, default=200, help="runs that score the best trial, seeds from --seed")
     ap.add_argument("--seed", type=int, default=0, help="first seed of the final scoring (and the sampler's seed)")
-    ap.add_argument("--workers", type=int, default=None, help="processes on this machine for a trial's batch (default 1)")
+    ap.add_argument("--workers", type=int, default=None, help="processes on this machine for a trial's runs (default 1)")
     args = ap.parse_args(argv)
     if args.objective not in OBJECTIVES:
         raise TuneError(f"--objective '{args.objective}': not one of {', '.join(OBJECTIVES)}")
@@ -256,7 +275,7 @@ def _main(argv: list[str]) -> int:
     storage = args.storage or str(out / "study.journal")
     study = open_study(storage, data, space, args.objective, args.runs, args.seed)
     score = OBJECTIVES[args.objective]
-    workers = args.workers or 1               # a trial's batch is vectorised: one process does it well
+    workers = args.workers or 1
     seeds = [TUNE_SEED0 + i for i in range(args.runs)]
     stages = [seeds[i::STAGES] for i in range(min(STAGES, len(seeds)))]
 
@@ -267,7 +286,7 @@ def _main(argv: list[str]) -> int:
         metrics: list[dict] = []
         value = None
         for step, part in enumerate(stages):
-            got, _ = run_seeds(scenario_data, str(path), part, None, workers, args.cluster)
+            got, _ = run_seeds(scenario_data, str(path), part, None, workers, args.cluster, job=single_job)
             metrics += got
             parts = _score_parts(metrics, base.band_m, base.duration)
             value = score(parts)
@@ -315,8 +334,11 @@ def _main(argv: list[str]) -> int:
 
 def _progress(study, trial) -> None:
     import optuna
-    value = "pruned" if trial.value is None else f"{trial.value:.4g}"
-    done = [t.value for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    pruned = trial.state == optuna.trial.TrialState.PRUNED
+    value = f"pruned at {trial.value:.4g}" if pruned and trial.value is not None else "pruned" if pruned \
+        else f"{trial.value:.4g}"
+    done = [t.value for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE and t.value is not None]
+    done += [trial.value] if trial.value is not None and not pruned else []   # (it may not be listed as complete yet)
     best = f"{min(done):.4g}" if done else "none yet"
     print(f"[tune] trial {trial.number}: {value} (best {best})", file=sys.stderr, flush=True)
 

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# What each lever of the robust configuration does (docs/robust.md's table):
+#   scripts/levers.sh [--runs N] [--sensors ideal|rtk] [--cases circle_parallel straight_triangle]
+#                     [--workers W] [--out DIR]
+set -euo pipefail
+export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)
+source "$(dirname "$0")/env.sh"
+exec python -m usv_formation.levers "$@"
