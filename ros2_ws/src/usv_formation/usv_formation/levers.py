@@ -22,7 +22,7 @@ import numpy as np
 
 from .cli import caller_path, out_folder
 from .core.runner import run_headless
-from .montecarlo import _overrides, run_seeds
+from .montecarlo import DEFAULT_DRAWS, merged, run_seeds
 from .scenario import parse_scenario, read_scenario_data
 
 CASES = ("circle_parallel", "straight_triangle")
@@ -71,10 +71,7 @@ def score(data: dict, source: str, runs: int, sensors: str, workers: int) -> dic
     row = {"settle_max_s": None if None in settle else max(settle),
            "rms_max_m": max(v["formation_steady_rms_error_m"] for v in vs),
            "tau_r_tv": sum(v["tau_r_total_variation"] for v in vs)}
-    mc = dict(data)
-    ns = argparse.Namespace(plant_error=0.2, spread=1.0, random_phases=True)
-    for k, v in _overrides(ns).items():
-        mc[k] = {**mc.get(k, {}), **v}
+    mc = merged(data, DEFAULT_DRAWS)
     if sensors != "ideal":
         mc["sensors"] = sensors
         mc["controller"] = {**mc.get("controller", {}), "estimator": "ekf"}

@@ -48,10 +48,19 @@ def _overrides(args) -> dict:
 
 def _with_overrides(path, overrides: dict) -> dict:
     """The scenario file's data with the Monte Carlo settings merged over it."""
-    data = read_scenario_data(path)
+    return merged(read_scenario_data(path), overrides)
+
+
+def merged(data: dict, overrides: dict) -> dict:
+    """A copy of scenario data with the Monte Carlo settings merged over it."""
+    data = dict(data)
     for k, v in overrides.items():
         data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
     return data
+
+
+# montecarlo.sh's draws with its default options (the tuner's and levers.sh's runs)
+DEFAULT_DRAWS = _overrides(argparse.Namespace(plant_error=0.2, spread=1.0, random_phases=True))
 
 
 def batch_job(job) -> list[dict]:
@@ -96,8 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, required=True)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-lvtd", dest="lvtd", action="store_false", default=None)
-    ap.add_argument("--plant-error", type=float, default=0.2, help="relative, uniform +- on masses and damping")
-    ap.add_argument("--spread", type=float, default=1.0, help="initial position spread [m]")
+    ap.add_argument("--plant-error", type=float, default=DEFAULT_DRAWS["plant_error"]["mass"],
+                    help="relative, uniform +- on masses and damping")
+    ap.add_argument("--spread", type=float, default=DEFAULT_DRAWS["initial_spread"]["position"],
+                    help="initial position spread [m]")
     ap.add_argument("--no-random-phases", dest="random_phases", action="store_false", default=True)
     ap.add_argument("--workers", type=int, default=None, help="processes on this machine (default: one per core)")
     ap.add_argument("--cluster", default=None, metavar="ADDRESS",

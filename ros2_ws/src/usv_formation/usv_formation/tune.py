@@ -38,7 +38,7 @@ import yaml
 
 from .cli import caller_path, out_folder
 from .cluster import ClusterError
-from .montecarlo import _overrides, _with_overrides, run_seeds, single_job
+from .montecarlo import DEFAULT_DRAWS, _with_overrides, run_seeds, single_job
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
 TUNE_SEED0 = 1_000_000          # the tuning seeds; montecarlo.sh's start at 0
@@ -264,8 +264,7 @@ def _main(argv: list[str]) -> int:
     if args.cluster and args.workers is not None:
         raise TuneError("--workers and --cluster: choose one (a cluster has its own workers)")
     path = caller_path(args.scenario)
-    ns = argparse.Namespace(plant_error=0.2, spread=1.0, random_phases=True)
-    data = _with_overrides(path, _overrides(ns))
+    data = _with_overrides(path, DEFAULT_DRAWS)
     base = parse_scenario(data, str(path))
     space = read_space(str(caller_path(args.space)) if args.space else None)
     _check_space(data, space, str(path))

@@ -18,6 +18,8 @@ import re
 import socket
 import struct
 
+from usv_transport.cdr import stamp_ns
+
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765      # Foxglove's default port
 DEFAULT_PERIOD_S = 0.1        # at most one message per topic every this much simulation time
 DEFAULT_RATE_HZ = 20.0        # the newest message of each topic taken this many times a wall second
@@ -41,17 +43,13 @@ def served_topics(scenario, fleet: str = "") -> dict[str, str]:
 
 
 def cdr_stamp_ns(data: bytes, type_name: str = "") -> int:
-    """A message's header stamp: sec (int32), nanosec (uint32) after the 4-byte CDR
-    encapsulation header; for a MarkerArray (no header of its own), its first marker's,
-    after the array's length (-1 for an empty array)."""
-    fmt = "<iI" if data[1] == 1 else ">iI"
-    offset = 4
-    if type_name.endswith("MarkerArray"):
-        if struct.unpack_from(fmt[0] + "I", data, 4)[0] == 0:
-            return -1
-        offset = 8
-    sec, nsec = struct.unpack_from(fmt, data, offset)
-    return sec * 1_000_000_000 + nsec
+    """A message's header stamp (usv_transport.cdr.stamp_ns); for a MarkerArray (no header of
+    its own), its first marker's, after the array's length (-1 for an empty array)."""
+    if not type_name.endswith("MarkerArray"):
+        return stamp_ns(data)
+    if struct.unpack_from("<I" if data[1] == 1 else ">I", data, 4)[0] == 0:
+        return -1
+    return stamp_ns(data, 8)
 
 
 class Decimator:

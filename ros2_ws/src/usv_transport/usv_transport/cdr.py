@@ -418,3 +418,10 @@ def marker_array_bytes(stamp_ns: int, frame_id: str, markers) -> bytes:
         w.string("").u32(0)                                             # mesh_file: filename, data
         w.u8(0)                                                         # mesh_use_embedded_materials
     return w.bytes()
+
+
+def stamp_ns(data: bytes, offset: int = 4) -> int:
+    """A serialized message's stamp in ns: sec (int32) and nanosec (uint32) at `offset`, by
+    default right after the 4-byte encapsulation header (a Header or a Time first)."""
+    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, offset)
+    return sec * 1_000_000_000 + nsec

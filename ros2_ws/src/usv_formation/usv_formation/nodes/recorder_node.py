@@ -46,7 +46,6 @@ from __future__ import annotations
 import importlib
 import os
 import signal
-import struct
 import sys
 import time
 
@@ -61,6 +60,7 @@ from std_msgs.msg import Bool, UInt64
 from usv_formation.scenario import ScenarioError, load_scenario
 from usv_transport.node import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
                                   sched_policy, spin_until_done)
+from usv_transport.cdr import stamp_ns as cdr_stamp_ns
 from usv_transport.parent import exit_with_parent
 from usv_transport.qos import LATCHED, PUBLISH_QOS
 
@@ -78,13 +78,6 @@ def is_stamped(type_name: str) -> bool:
         if line:
             return line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time")
     return False
-
-
-def cdr_stamp_ns(data: bytes) -> int:
-    """sec (int32) and nanosec (uint32) right after the 4-byte CDR encapsulation header."""
-    fmt = "<iI" if data[1] == 1 else ">iI"
-    sec, nsec = struct.unpack_from(fmt, data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 class StepProgress:
