@@ -18,7 +18,6 @@ this project installed (scripts/setup.sh) and its overlay sourced (scripts/env.s
 """
 from __future__ import annotations
 
-import os
 from concurrent.futures import ProcessPoolExecutor
 
 # a task whose worker died this many times is an error (Dask's distributed.scheduler.allowed-failures)
@@ -65,7 +64,3 @@ def cluster_workers(address: str) -> int:
         return len(client.scheduler_info(n_workers=-1)["workers"])
     finally:
         client.close()
-
-
-def default_workers() -> int:
-    return os.cpu_count() or 1

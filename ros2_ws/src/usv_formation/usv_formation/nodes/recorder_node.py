@@ -43,7 +43,6 @@ SIGINT/SIGTERM: keeps taking messages for up to 0.5 s, then finalizes (within 2 
 """
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import sys
@@ -65,6 +64,7 @@ from usv_transport.parent import exit_with_parent
 from usv_transport.qos import LATCHED, PUBLISH_QOS
 
 from ..bag.definitions import msg_text, normalize
+from ..bag.reader import message_class
 from ..bag.topics import FLEET, selected_topics, topic_filter
 from ..bag.writer import BagWriter
 
@@ -195,8 +195,7 @@ class RecorderNode(Node):
                                f"({sched_policy()}, nice {os.nice(0)})")
 
     def _subscribe(self, topic: str, type_name: str, qos) -> None:
-        pkg, _, name = normalize(type_name).split("/")
-        cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+        cls = message_class(normalize(type_name))
         self.writer.add_topic(topic, type_name, [{"depth": qos.depth,
                                                   "reliability": "reliable" if qos.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
                                                   "durability": "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"}])

@@ -17,7 +17,6 @@ says why).  It prints `[view] Foxglove: open ws://HOST:PORT` once it listens.
 """
 from __future__ import annotations
 
-import importlib
 import sys
 
 from rclpy.clock import Clock, ClockType
@@ -28,6 +27,7 @@ from usv_transport.node import DeclaredParameters, NodeSetupError, run_node
 
 from .. import viewer
 from ..bag.definitions import normalize
+from ..bag.reader import message_class
 from ..bag.topics import FLEET
 from ..scenario import ScenarioError, load_scenario
 
@@ -79,10 +79,9 @@ class ViewerNode(Node):
                 self._subscribe(topic, types[0])
 
     def _subscribe(self, topic: str, type_name: str) -> None:
-        pkg, _, name = normalize(type_name).split("/")
-        cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
         self.types[topic] = type_name
-        self.subs[topic] = self.readers.create_subscription(cls, topic, lambda data: None, VIEW_QOS, raw=True)
+        self.subs[topic] = self.readers.create_subscription(message_class(normalize(type_name)), topic,
+                                                            lambda data: None, VIEW_QOS, raw=True)
 
     def _take(self) -> None:
         for topic, sub in self.subs.items():
