@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmarks, measured in one run and printed as ratios (real-time factors):
-#   scripts/bench.sh [--quick] [--only sensed|viewer|cluster] [--json FILE]
+#   scripts/bench.sh [--quick] [--only sensed|viewer|cluster|laws] [--json FILE]
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 export USV_CALLER_DIR="$PWD"     # relative paths in the arguments are the caller's (usv_formation/cli.py)

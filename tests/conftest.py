@@ -36,13 +36,13 @@ FILE_LAYER = {
     "test_blocks.py": "unit", "test_dssmc.py": "unit", "test_model.py": "unit", "test_geometry_paths.py": "unit",
     "test_native.py": "unit", "test_cdr.py": "unit", "test_closed_loop.py": "unit", "test_scenario.py": "unit",
     "test_lockstep.py": "unit", "test_launcher.py": "unit", "test_sea.py": "unit", "test_sensing.py": "unit",
-    "test_link.py": "unit", "test_scene.py": "unit",
+    "test_link.py": "unit", "test_scene.py": "unit", "test_baselines.py": "unit",
     "test_ros_graph.py": "integration", "test_fleet.py": "integration", "test_bag.py": "integration",
     "test_reliability.py": "integration",
     "test_headless_cli.py": "system", "test_run_scripts.py": "system", "test_faults.py": "system",
     "test_hosts.py": "system",
     "test_scale.py": "system", "test_report.py": "system", "test_viewer.py": "system",
-    "test_cluster.py": "system", "test_tune.py": "system", "test_robust.py": "system",
+    "test_cluster.py": "system", "test_tune.py": "system", "test_robust.py": "system", "test_compare.py": "system",
 }
 # tests of the lab tools, wherever they stand (by name)
 PERF_WORDS = ("bench", "recorder_study", "chain_probe", "cpu_latency", "repeat_test", "soak", "_a_study_",

@@ -19,6 +19,10 @@ Prints real-time factors (simulated seconds per wall second) as a table:
   montecarlo_vessel_s_per_s_*  Monte Carlo throughput, simulated vessel-seconds per wall second, in
                                one process and on a local Dask cluster of 2 workers, and
                                tune_trials_per_hour, the tuner's pace (`--only cluster`, cluster_rows)
+  law_control_us_*             each control law's wall time per vessel and step (headless, case 1 with
+                               the law's shipped gains, one process: one core), and the MPC's solve
+                               times, nmpc_solve_ms_median/p99/max, over its period: nmpc_solve_p99_over_period
+                               below 1 holds real time (`--only laws`, law_rows)
   lockstep_ceiling_rtf         the same graph's messages with empty callbacks (chain_probe.py):
                                the most any lock-step multi-process run can reach here
                                (lockstep_ceiling_typed_rtf: with message objects, rclpy's default,
@@ -76,6 +80,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from tools.perf import cpu_latency
 from usv_sim.core import native
@@ -335,6 +341,38 @@ def cluster_rows(repo: Path, duration: float, tmp: Path) -> dict:
     wall = time.monotonic() - t0
     res["tune_trials_per_hour"] = 3600.0 * TUNE_TRIALS / wall if rc == 0 else None
     return res
+
+
+def law_rows(repo: Path, duration: float) -> dict:
+    """Each law's controller wall time per vessel and step on case 1 cut to `duration`, and
+    the MPC's solve times against its period (one process, so one core)."""
+    import dataclasses as dc
+    res = {}
+    for law in ("dssmc", "pid_los", "backstepping", "nmpc"):
+        name = "circle_parallel" if law == "dssmc" else f"circle_parallel_{law}"
+        sc = load_scenario(repo / "scenarios" / f"{name}.yaml")
+        print(f"  {law}: case 1, {duration:g} s headless ...", file=sys.stderr, flush=True)
+        r = run_headless(dc.replace(sc, duration=duration))
+        res[f"law_control_us_{law}"] = 1e6 * r.control_wall_s / (len(r.t) * len(sc.vessels))
+        if law == "nmpc":
+            ms = np.array(r.solve_s) * 1e3
+            period = 1e3 * sc.controller["nmpc"]["period"]
+            res.update(nmpc_solve_ms_median=float(np.median(ms)), nmpc_solve_ms_p99=float(np.percentile(ms, 99)),
+                       nmpc_solve_ms_max=float(ms.max()), nmpc_period_ms=period,
+                       nmpc_horizon=sc.controller["nmpc"]["horizon"],
+                       nmpc_solve_p99_over_period=float(np.percentile(ms, 99)) / period)
+    res["law_control_ratio_nmpc_over_dssmc"] = res["law_control_us_nmpc"] / res["law_control_us_dssmc"]
+    return res
+
+
+def laws_report(res: dict) -> str:
+    lines = ["control law     us per vessel and step (case 1, headless, one core)"]
+    lines += [f"{law:15s} {res[f'law_control_us_{law}']:.1f}" for law in ("dssmc", "pid_los", "backstepping", "nmpc")]
+    lines.append(f"nmpc: horizon {res['nmpc_horizon']} steps of {res['nmpc_period_ms']:g} ms; solve median "
+                 f"{res['nmpc_solve_ms_median']:.1f} ms, p99 {res['nmpc_solve_ms_p99']:.1f} ms, max "
+                 f"{res['nmpc_solve_ms_max']:.1f} ms; p99 over the period {res['nmpc_solve_p99_over_period']:.2f}; "
+                 f"nmpc over dssmc per step {res['law_control_ratio_nmpc_over_dssmc']:.0f}x")
+    return "\n".join(lines)
 
 
 def overhead_pairs(attempts: Attempts, repo: Path, scenario_path: Path, tmp: Path, tag: str = "", **how) -> dict:
@@ -682,8 +720,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs (20 s of sim time instead of 60 s)")
     ap.add_argument("--json", default=None, help="also write the results to this JSON file")
     ap.add_argument("--repo", default=".", help="repository root")
-    ap.add_argument("--only", choices=("sensed", "viewer", "cluster"), default=None,
-                    help="only the sensed_*, the viewer_* (both paper cases) or the Monte Carlo and tuner keys")
+    ap.add_argument("--only", choices=("sensed", "viewer", "cluster", "laws"), default=None,
+                    help="only the sensed_*, the viewer_* (both paper cases), the Monte Carlo and tuner keys, "
+                         "or the control laws' compute times")
     args = ap.parse_args(argv)
     json_path = writable_file(args.json) if args.json else None
     if args.json and json_path is None:
@@ -697,6 +736,9 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
             res = cluster_rows(repo, duration, Path(d))
         res.update(failed_keys=[k for k, v in res.items() if v is None], failed_attempts=[])
+    elif args.only == "laws":
+        res = law_rows(repo, duration)
+        res.update(failed_keys=[], failed_attempts=[])
     elif args.only:
         rows = {"sensed": sensed_rows, "viewer": viewer_rows}[args.only]
         with tempfile.TemporaryDirectory(prefix="usv_bench_") as d:
@@ -706,8 +748,8 @@ def main(argv: list[str] | None = None) -> int:
         res = measure(repo, duration, args.quick, domain, attempts)
     res["bench_wall_s"] = time.monotonic() - t0
     res["host"] = host_facts()
-    text = cluster_report(res) if args.only == "cluster" else only_report(res, args.only) if args.only \
-        else report(res, duration)
+    text = cluster_report(res) if args.only == "cluster" else laws_report(res) if args.only == "laws" \
+        else only_report(res, args.only) if args.only else report(res, duration)
     print("\n" + text)
     if json_path:
         json_path.write_text(json.dumps(res, indent=2) + "\n")

@@ -44,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     except DivergenceError as exc:
         print(f"error: {args.scenario}: {exc}", file=sys.stderr)
         return 3
+    except ScenarioError as exc:          # a law that cannot run as set up (nmpc.py's real-time check)
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - t0
     write_metrics(result.metrics, out / "metrics.json")
     write_timeseries_csv(result, out / "timeseries.csv")

@@ -55,6 +55,29 @@ DEFAULT_SPACE = {               # a dotted path into the scenario file: every ve
 }
 
 
+def _log(low, high):
+    return {"low": low, "high": high, "log": True}
+
+
+# the default space of each baseline law (laws.py), over its `controller.<law>` gains
+LAW_SPACES = {
+    "pid_los": {f"controller.pid_los.{k}": r for k, r in {
+        "U_a": _log(0.3, 3.0), "delta": _log(0.5, 10.0), "kff_u": {"low": 0.0, "high": 20.0},
+        "kp_u": _log(5.0, 200.0), "ki_u": _log(0.5, 100.0), "kp_psi": _log(2.0, 200.0),
+        "ki_psi": _log(0.05, 50.0), "kd_psi": _log(0.5, 50.0)}.items()},
+    "backstepping": {f"controller.backstepping.{k}": r for k, r in {
+        "k_p": _log(0.2, 5.0), "C": _log(0.5, 50.0), "k_u": _log(0.3, 10.0), "k_psi": _log(0.3, 10.0),
+        "k_r": _log(0.5, 20.0), "T_f": _log(0.02, 1.0)}.items()},
+    "nmpc": {f"controller.nmpc.{k}": r for k, r in {
+        "q_vel": _log(0.01, 5.0), "r_rate": _log(1e-3, 1.0), "r_effort": _log(1e-4, 0.1)}.items()},
+}
+
+
+def default_space(law: str) -> dict:
+    """The space searched without --space: DEFAULT_SPACE for the DSSMC, LAW_SPACES' for a baseline."""
+    return DEFAULT_SPACE if law == "dssmc" else LAW_SPACES[law]
+
+
 def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
     rms = np.array([m["formation"]["steady_rms_error_m"] for m in metrics], float)
     settle = np.array([m["formation"]["settling_time_s"] if m["formation"]["settling_time_s"] is not None
@@ -81,10 +104,11 @@ class TuneError(Exception):
     """Bad input: one line, exit 2."""
 
 
-def read_space(path: str | None) -> dict:
-    """The search space: {dotted path: {low, high[, log]} or {choices: [...]}}, checked."""
+def read_space(path: str | None, law: str = "dssmc") -> dict:
+    """The search space: {dotted path: {low, high[, log]} or {choices: [...]}}, checked;
+    without a file, the default space of the scenario's law."""
     if path is None:
-        return DEFAULT_SPACE
+        return default_space(law)
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -244,7 +268,8 @@ def _main(argv: list[str]) -> int:
     ap.add_argument("--trials", type=int, required=True, help="trials the study should hold when done")
     ap.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per trial (default 20)")
     ap.add_argument("--objective", default="robust", help=f"one of {', '.join(OBJECTIVES)} (default robust)")
-    ap.add_argument("--space", default=None, help="the search space (YAML); default: usv_formation.tune.DEFAULT_SPACE")
+    ap.add_argument("--space", default=None, help="the search space (YAML); default: usv_formation.tune.DEFAULT_SPACE, "
+                    "or LAW_SPACES[law] for a baseline law")
     ap.add_argument("--out", default=None)
     ap.add_argument("--storage", default=None, help="the study's storage: a journal file or an SQL URL")
     ap.add_argument("--cluster", default=None, metavar="ADDRESS", help="run each trial's batch on this Dask scheduler")
@@ -266,7 +291,7 @@ def _main(argv: list[str]) -> int:
     path = caller_path(args.scenario)
     data = _with_overrides(path, DEFAULT_DRAWS)
     base = parse_scenario(data, str(path))
-    space = read_space(str(caller_path(args.space)) if args.space else None)
+    space = read_space(str(caller_path(args.space)) if args.space else None, base.controller["law"])
     _check_space(data, space, str(path))
     out = out_folder(args.out or f"runs/tune_{base.name}")
     if out is None:

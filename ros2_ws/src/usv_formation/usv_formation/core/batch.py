@@ -20,6 +20,7 @@ from usv_sim.core.world import build_plant, build_sensors, plant_parts
 
 from .dssmc import ARRAY_MATH
 from .formation import Formation
+from .runner import add_law_stats
 
 
 def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) -> list[dict]:
@@ -42,6 +43,7 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
         form = formation_errors(x, offsets, out.desired[:, 0])
         acc.add(err.reshape(-1), plant.step(out.tau.reshape(R * V, 2)), formation_err=form.reshape(-1))
     runs = acc.result_per_run(scenario.name, use_lvtd, R)
-    for m, seed in zip(runs, seeds):
+    for r, (m, seed) in enumerate(zip(runs, seeds)):
         m["seed"] = int(seed)
+        add_law_stats(m, formation, r)
     return runs

@@ -13,6 +13,7 @@ from typing import Any
 from usv_sim.core.strict_yaml import Reader
 
 from .dssmc import GAIN_MAX, ControllerConfig, Gains
+from .laws import LAW_GAIN_FIELDS, LAWS
 
 ESTIMATORS = ("none", "ekf")
 GAIN_FIELDS = {f.name: f.metadata for f in fields(Gains)}     # name -> {"unit", "positive"}
@@ -37,6 +38,19 @@ class ControllerSections:
         rg.done()
         return out
 
+    @staticmethod
+    def law_gains(rg: Reader, meta: dict) -> dict[str, float]:
+        """A baseline law's gains: every field given, each within its bound (laws.py)."""
+        rg.expect(meta)
+        out = {}
+        for name, m in meta.items():
+            if m["integer"]:
+                out[name] = rg.integer(name, lo=1, hi=int(m["hi"]))
+            else:
+                out[name] = rg.number(name, lo=0.0, lo_strict=m["positive"], hi=m["hi"])
+        rg.done()
+        return out
+
     def default_gains(self, rg: Reader) -> None:
         self.gains(rg, {name: 1.0 for name in GAIN_FIELDS})      # every key optional here
 
@@ -54,7 +68,15 @@ class ControllerSections:
             "estimator": rc.string("estimator", "none", choices=ESTIMATORS),
             "estimator_disturbance_rate": rc.vector("estimator_disturbance_rate", 3, [3.0, 1.0, 3.0], lo=0.0,
                                                     lo_strict=True, hi=1e4),
+            # laws.py: the law every vessel runs, and a baseline law's gains (one set for all vessels)
+            "law": rc.string("law", "dssmc", choices=LAWS),
         }
+        for law, meta in LAW_GAIN_FIELDS.items():
+            if rc.has(law):
+                out[law] = self.law_gains(rc.child(law), meta)
+        if out["law"] != "dssmc" and out["law"] not in out:
+            rc.fail(rc.here(out["law"]), f"missing: law {out['law']} needs its gains here "
+                                         f"({', '.join(LAW_GAIN_FIELDS[out['law']])})")
         rc.done()
         if out["lvtd_rr"] * control_period >= 1.0:
             rc.fail(rc.here("lvtd_rr"), f"lvtd_rr * control_period must be < 1 (LVTD stability), "

@@ -18,8 +18,10 @@ from usv_sim.core.sensors import Delivery
 from usv_sim.core.world import link_seeds
 from usv_transport.frames import PSI, heading_roundtrip, samples_as_received
 
+from .baselines import Backstepping, PidLos
 from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .dssmc_native import NativeDSSMCController, native_lib
+from .laws import LAW_GAINS, PerRun
 from .estimator import make_estimator
 from .link import LeaderLink, LinkSpec, extrapolate
 from .geometry import LeaderState, Reference, follower_reference, leader_state
@@ -49,11 +51,24 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None) -> Controlle
 
 def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None,
                     xp=SCALAR_MATH):
-    """The vessel's DSSMC with the scenario's gains and limits and the *nominal* model.
+    """The vessel's law (`controller.law`, laws.py) with the scenario's gains and limits and
+    the *nominal* model.
 
-    One vessel runs in C when the kernel is available (dssmc_native.py, same numbers);
-    a batch (`xp=ARRAY_MATH`), or USV_NATIVE=0, runs the Python reference.
+    A DSSMC of one vessel runs in C when the kernel is available (dssmc_native.py, same
+    numbers); a batch (`xp=ARRAY_MATH`), or USV_NATIVE=0, runs the Python reference.  The
+    MPC runs one solver per run of a batch (laws.PerRun).
     """
+    law = scenario.controller["law"]
+    if law != "dssmc":
+        from .nmpc import Nmpc        # CasADi is imported only by a run that uses it
+        gains = LAW_GAINS[law](**scenario.controller[law])
+        base = (gains, vessel.limits, scenario.model, tuple(scenario.controller["observer_bandwidth"]),
+                scenario.control_period)
+        if law == "nmpc":
+            if xp is SCALAR_MATH:
+                return Nmpc(*base, source=scenario.source)
+            return PerRun(lambda: Nmpc(*base, source=scenario.source))
+        return {"pid_los": PidLos, "backstepping": Backstepping}[law](*base, xp)
     args = (Gains(**vessel.gains), vessel.limits, scenario.model, controller_config(scenario, lvtd),
             scenario.control_period)
     if xp is SCALAR_MATH and native_lib() is not None:

@@ -10,6 +10,7 @@ Per control step k (t_k = k h), in the same order as the ROS lock-step graph:
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,8 @@ class RunResult:
     series: np.ndarray          # (K, n_vessels, len(SERIES)), columns named by SERIES
     metrics: dict
     sensing: dict | None = None  # with sensors: "estimate" (K, V, 6), "gnss" (K, V, 2; NaN between fixes)
+    control_wall_s: float = 0.0  # wall time in Formation.step, all steps (not in metrics: those are deterministic)
+    solve_s: tuple = ()          # the MPC's wall time of every solve, all vessels (nmpc.py)
 
     def column(self, vessel: str, name: str) -> np.ndarray:
         i = [v.name for v in self.scenario.vessels].index(vessel)
@@ -51,12 +54,15 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
     acc = MetricsAccumulator([v.name for v in scenario.vessels], [v.role for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
     sensing = None if sensors is None else {"estimate": np.zeros((K, n, 6)), "gnss": np.full((K, n, 2), np.nan)}
+    wall = 0.0
     for k in range(K):
         row = log[k]
         measured = plant.measure() if sensors is None else sensors.step(k, plant.x)
         row[:, :6] = plant.x
         row[:, col["d_u"]:col["d_u"] + 3] = plant.true_disturbance()
+        t0 = time.perf_counter()
         out = formation.step(k, measured)
+        wall += time.perf_counter() - t0
         row[:, col["x_d"]:col["x_d"] + 2] = out.desired
         if sensing is not None:
             sensing["estimate"][k] = formation.estimate
@@ -68,8 +74,21 @@ def run_headless(scenario: Scenario, lvtd: bool | None = None, steps: int | None
         row[:, col["err"]] = np.hypot(row[:, 0] - out.desired[:, 0], row[:, 1] - out.desired[:, 1])
         acc.add(row[:, col["err"]], row[:, col["tau_u"]:col["tau_u"] + 2],
                 formation_err=formation_errors(row[:, :6], offsets, out.desired[0]))
-    return RunResult(scenario, use_lvtd, np.arange(K) * scenario.control_period, log,
-                     acc.result(scenario.name, use_lvtd), sensing)
+    metrics = acc.result(scenario.name, use_lvtd)
+    add_law_stats(metrics, formation)
+    solves = tuple(t for c in formation.controllers for t in getattr(c, "solve_s", ()))
+    return RunResult(scenario, use_lvtd, np.arange(K) * scenario.control_period, log, metrics, sensing, wall, solves)
+
+
+def add_law_stats(metrics: dict, formation: Formation, run: int | None = None) -> None:
+    """A law's own counts (the MPC's solver failures, nmpc.py) under each vessel's "controller"
+    in metrics.json; `run`: that run of a batch.  Nothing for a law without counts."""
+    names = [v.name for v in formation.scenario.vessels]
+    for c, i in zip(formation.controllers, formation.rows):
+        if hasattr(c, "stats_per_run"):
+            metrics["vessels"][names[i]]["controller"] = c.stats_per_run()[run]
+        elif hasattr(c, "stats"):
+            metrics["vessels"][names[i]]["controller"] = c.stats()
 
 
 def write_timeseries_csv(result: RunResult, path) -> None:

@@ -71,9 +71,12 @@ class ControllerNode(Node):
                                  f"{self.scenario.source}, not a {self.role}")
         self.lvtd = p.declare("lvtd", self.scenario.lvtd, "use the LVTD, eq. (35) (default: the scenario's)")
         self.lockstep = p.declare("lockstep", True, "answer each simulator step exactly (false: real time)")
+        # the DSSMC's gains as parameters, settable at run time; a baseline law (core/laws.py)
+        # takes its gains from the scenario's controller.<law> only
+        dssmc = self.scenario.controller["law"] == "dssmc"
         self.start_gains = {g: p.declare(g, float(self.vessel.gains[g]), f"gain {g} [{meta['unit']}] (Tables 2/4); "
                                          "settable at run time", 0.0, GAIN_MAX, dynamic=True)
-                            for g, meta in GAIN_FIELDS.items()}
+                            for g, meta in GAIN_FIELDS.items()} if dssmc else {}
         self.clock = msg.StepClock(self.scenario.control_period)
         rate = 1.0 / self.scenario.control_period
         filtered_rate = p.declare("filtered_rate", min(FILTERED_RATE, rate), "rate [Hz] of odom/filtered "
@@ -187,6 +190,11 @@ class ControllerNode(Node):
 
     def answer(self, k: int, tau, ref, first=()) -> None:
         """Publish step k's outputs (`first` before the command), diagnostics last; cache them."""
+        failures = getattr(self.controller, "failures", 0)       # the MPC's failed solves (core/nmpc.py)
+        if failures > getattr(self, "_failures_said", 0):
+            self.get_logger().warning(f"step {k}: the MPC's solve failed ({failures} so far): holding its last "
+                                      "feasible command, zero thrust once that is older than hold_s")
+            self._failures_said = failures
         stamp = self.clock.ns(k)
         out = list(first) + [(self.cmd_pub, msg.command(stamp, self.vessel.name, *tau)),
                              (self.desired_pub, msg.pose(stamp, ref.x, ref.y))]
@@ -211,7 +219,7 @@ class ControllerNode(Node):
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {}
         for prm in params:
-            if prm.name in GAIN_FIELDS:
+            if prm.name in self.start_gains:
                 value = float(prm.value)
                 why = check_gain(prm.name, value)
                 if why:

@@ -1,0 +1,6 @@
+# placeholder
+base: straight_triangle.yaml
+name: straight_triangle_backstepping
+controller:
+  law: backstepping
+  backstepping: {k_p: 1.0, C: 4.0, k_u: 2.0, k_psi: 2.0, k_r: 4.0, T_f: 0.2}
