@@ -30,11 +30,12 @@ CASES = ("circle_parallel", "straight_triangle")
 
 LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", "anti_windup": "anti-windup",
                "lvtd_rr": "a faster LVTD", "estimator": "the estimator",
-               "leader_yaw_accel_feedforward": "the leader's yaw-acceleration feed-forward"}
+               "leader_yaw_accel_feedforward": "the leader's yaw-acceleration feed-forward",
+               "leader_heading_filter_s": "the formation frame from a filtered leader heading"}
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)
-TRIED = {"sway_estimate_in_vdot": True}
+TRIED = {"sway_estimate_in_vdot": True, "leader_heading_filter_s": 2.0}
 
 
 def levers(robust: dict, paper: dict) -> dict:

@@ -64,6 +64,8 @@ class ControllerSections:
             "anti_windup": rc.boolean("anti_windup", d.anti_windup),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
+            # formation.py: the followers' formation frame from a filtered leader heading [s]; 0: off
+            "leader_heading_filter_s": rc.number("leader_heading_filter_s", 0.0, lo=0.0, hi=10.0),
             # estimator.py: what stands between the sensors and the law (none with sensors: ideal)
             "estimator": rc.string("estimator", "none", choices=ESTIMATORS),
             "estimator_disturbance_rate": rc.vector("estimator_disturbance_rate", 3, [3.0, 1.0, 3.0], lo=0.0,

@@ -23,6 +23,7 @@ from .dssmc import SCALAR_MATH, ControllerConfig, DSSMCController, Gains
 from .dssmc_native import NativeDSSMCController, native_lib
 from .laws import LAW_GAINS, PerRun
 from .estimator import make_estimator
+from .filters import FirstOrderFilter
 from .link import LeaderLink, LinkSpec, extrapolate
 from .geometry import LeaderState, Reference, follower_reference, leader_state
 from .paths import Circle, Lemniscate, Line, Waypoints
@@ -92,6 +93,36 @@ class LeaderControl:
         return tau, ref, leader_state(*state, *acc)
 
 
+class HeadingFilter:
+    """The formation frame from a filtered leader heading (`controller.leader_heading_filter_s:
+    T`, 0 = off).  A follower's slot, eq. (6), turns with the leader's heading, so every
+    jitter d_psi of it moves the slot by L d_psi, and its rate r_l and acceleration r_l'
+    (eq. 6's derivatives) carry that jitter differentiated.  Here psi_l goes through a
+    second-order tracking filter of bandwidth w = 1 / T,
+
+        e = wrap(psi_l - psi_f),   psi_f' = r_f + 2 w e,   r_f' = w^2 e
+
+    (critically damped; type 2, so a steady turn passes with no lag), and a first-order
+    filter of r_f (filters.py, eq. 21's) gives r_f'.  psi_f, r_f, r_f' replace psi_l, r_l,
+    r_l'.  Jitter faster than w is smoothed; the leader's own yaw oscillations slower than
+    w pass."""
+
+    def __init__(self, T: float, dt: float):
+        self.w, self.dt = 1.0 / T, dt
+        self.rate = FirstOrderFilter(T, dt)
+        self.psi = self.r = None
+
+    def __call__(self, leader: LeaderState) -> LeaderState:
+        if self.psi is None:
+            self.psi, self.r = leader.psi + 0.0, leader.r + 0.0
+            self.rate.reset(leader.r)
+        e = np.arctan2(np.sin(leader.psi - self.psi), np.cos(leader.psi - self.psi))
+        self.psi = self.psi + self.dt * (self.r + 2.0 * self.w * e)
+        self.r = self.r + self.dt * self.w * self.w * e
+        _, r_dot = self.rate(self.r)
+        return leader._replace(psi=self.psi, r=self.r, r_dot=r_dot)
+
+
 class FollowerControl:
     """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader.
 
@@ -107,6 +138,8 @@ class FollowerControl:
         self.offset = vessel.offset
         self.controller = make_controller(scenario, vessel, lvtd, xp)
         self.yaw_accel_feedforward = scenario.controller["leader_yaw_accel_feedforward"]
+        T = scenario.controller["leader_heading_filter_s"]
+        self.heading_filter = HeadingFilter(T, scenario.control_period) if T > 0 else None
         spec = LinkSpec(**scenario.link)
         self.link = None
         if spec.any():
@@ -134,6 +167,8 @@ class FollowerControl:
                 return (0.0, 0.0), ref
             self.holding = False
             leader = extrapolate(held[1], (k - held[0]) * self.dt)
+        if self.heading_filter is not None:
+            leader = self.heading_filter(leader)
         if not self.yaw_accel_feedforward:
             leader = leader._replace(r_dot=0.0 * leader.r_dot)   # keeps a batch's array shape
         ref = follower_reference(leader, *self.offset)
