@@ -272,7 +272,7 @@ def _main(argv: list[str]) -> int:
     ap.add_argument("--runs", type=int, default=10, help="runs per scenario, condition and law (seeds 0..N-1)")
     ap.add_argument("--trials", type=int, default=0, help="tune every law this many trials first (0: the shipped files)")
     ap.add_argument("--tune-runs", type=int, default=8, help="runs per tuning trial")
-    ap.add_argument("--duration", type=float, default=100.0, help="each run's simulated time [s]")
+    ap.add_argument("--duration", type=float, default=80.0, help="each run's simulated time [s] (default 80)")
     ap.add_argument("--workers", type=int, default=2, help="processes on this machine")
     ap.add_argument("--out", default="runs/compare")
     args = ap.parse_args(argv)

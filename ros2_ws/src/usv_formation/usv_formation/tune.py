@@ -69,7 +69,8 @@ LAW_SPACES = {
         "k_p": _log(0.2, 5.0), "C": _log(0.5, 50.0), "k_u": _log(0.3, 10.0), "k_psi": _log(0.3, 10.0),
         "k_r": _log(0.5, 20.0), "T_f": _log(0.02, 1.0)}.items()},
     "nmpc": {f"controller.nmpc.{k}": r for k, r in {
-        "q_vel": _log(0.01, 5.0), "r_rate": _log(1e-3, 1.0), "r_effort": _log(1e-4, 0.1)}.items()},
+        "q_vel": _log(0.01, 5.0), "q_r": _log(0.01, 10.0), "r_rate": _log(1e-3, 1.0),
+        "r_effort": _log(1e-4, 0.1)}.items()},
 }
 
 

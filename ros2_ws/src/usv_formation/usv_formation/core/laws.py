@@ -71,6 +71,7 @@ class NmpcGains:
     horizon: float = _gain(20, "steps", True, 500, True)   # prediction steps of `period`
     q_pos: float = _gain(1.0, "1/m^2", False)         # position error weight
     q_vel: float = _gain(0.5, "s^2/m^2", False)       # velocity error weight
+    q_r: float = _gain(1.0, "s^2/rad^2", False)       # yaw rate weight
     r_rate: float = _gain(0.1, "", False)             # command change weight (per limit, squared)
     r_effort: float = _gain(0.01, "", False)          # command weight (per limit, squared)
     hold_s: float = _gain(0.5, "s", False, 60.0)      # after a failed solve: hold the last plan this long, then 0

@@ -3,13 +3,15 @@
 Every `period` seconds (a whole number of control periods) it solves, by multiple
 shooting over `horizon` steps of `period`,
 
-    min  sum_k  q_pos |p_k - p_d(t_k)|^2 + q_vel |R(psi_k) [u_k, v_k] - p_d'(t_k)|^2
+    min  sum_k  q_pos |p_k - p_d(t_k)|^2 + q_vel |R(psi_k) [u_k, v_k] - p_d'(t_k)|^2 + q_r r_k^2
               + r_rate |(tau_k - tau_k-1) / tau_max|^2 + r_effort |tau_k / tau_max|^2
     s.t. x_k+1 = RK4 step of eq. (3) with the nominal model and d_hat held   (the plant)
          |tau_k| <= tau_max,  |tau_k - tau_k-1| <= dtau_max period          (the limits)
          x_0 = the measured state, tau_-1 = the last command
 
-with the desired point extrapolated from its derivatives, p_d(t_k) = p_d + p_d' t_k +
+(the yaw-rate weight q_r keeps a vessel from pirouetting on its point: without it, a plan
+may hold the position by spinning, and a leader that spins whirls its followers' slots,
+eq. 6), with the desired point extrapolated from its derivatives, p_d(t_k) = p_d + p_d' t_k +
 p_d'' t_k^2 / 2 (the follower's slot, eq. 6, or the leader's path point), and d_hat
 the DSSMC's observer (eq. 9), held over the horizon (offset-free MPC).  The first
 command of the plan is held until the next solve; the control-rate limiter (laws.py)
@@ -82,7 +84,8 @@ def _build(p, lim, g, h: float):
         xk = X[:, k + 1]
         wx = xk[3] * ca.cos(xk[2]) - xk[4] * ca.sin(xk[2])
         wy = xk[3] * ca.sin(xk[2]) + xk[4] * ca.cos(xk[2])
-        cost += g.q_pos * ((xk[0] - px) ** 2 + (xk[1] - py) ** 2) + g.q_vel * ((wx - vx) ** 2 + (wy - vy) ** 2)
+        cost += g.q_pos * ((xk[0] - px) ** 2 + (xk[1] - py) ** 2) + g.q_vel * ((wx - vx) ** 2 + (wy - vy) ** 2) \
+            + g.q_r * xk[5] ** 2
         cost += g.r_rate * ca.sumsqr(du / scale) + g.r_effort * ca.sumsqr(U[:, k] / scale)
     w = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
     nlp = {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g_eq, *g_rate)}
