@@ -125,6 +125,15 @@ class _ArrayMath:
 SCALAR_MATH, ARRAY_MATH = _ScalarMath(), _ArrayMath()
 
 
+def limited(xp, tau_u, tau_r, prev, lim: ActuatorLimits, dt: float):
+    """The command after the rate limits (from the last command `prev`), then the magnitude
+    limits: what every law (laws.py too) sends."""
+    pu, pr = prev
+    du, dr = dt * lim.dtau_u_max, dt * lim.dtau_r_max
+    return (xp.clip(xp.clip(tau_u, pu - du, pu + du), -lim.tau_u_max, lim.tau_u_max),
+            xp.clip(xp.clip(tau_r, pr - dr, pr + dr), -lim.tau_r_max, lim.tau_r_max))
+
+
 class DSSMCController:
     """DSSMC for one vessel (or a batch of identical-structure vessels with ARRAY_MATH)."""
 
@@ -247,11 +256,7 @@ class DSSMCController:
 
         # --- limits, observer, integrals ----------------------------------
         tau_u_raw, tau_r_raw = tau_u, tau_r
-        pu, pr = self.tau_prev
-        du, dr = dt * self.lim.dtau_u_max, dt * self.lim.dtau_r_max
-        tau_u = xp.clip(xp.clip(tau_u, pu - du, pu + du), -self.lim.tau_u_max, self.lim.tau_u_max)
-        tau_r = xp.clip(xp.clip(tau_r, pr - dr, pr + dr), -self.lim.tau_r_max, self.lim.tau_r_max)
-        self.tau_prev = (tau_u, tau_r)
+        tau_u, tau_r = self.tau_prev = limited(xp, tau_u, tau_r, self.tau_prev, self.lim, dt)
         self.observer.apply(u, v, r, tau_u, tau_r)
         if self.cfg.anti_windup:
             # conditional integration: hold an integral while its axis is limited

@@ -25,7 +25,7 @@ import numpy as np
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.model import VesselParams, body_acceleration
 
-from .dssmc import GAIN_MAX, SCALAR_MATH, TERM_NAMES
+from .dssmc import GAIN_MAX, SCALAR_MATH, TERM_NAMES, limited
 from .geometry import Reference
 from .observer import DisturbanceObserver
 
@@ -53,7 +53,7 @@ class PidLosGains:
 
 @dataclass(frozen=True)
 class BacksteppingGains:
-    """Command-filtered backstepping (Farrell et al. 2009; Fossen 2021, Ch. 16) on u and psi."""
+    """Command-filtered backstepping (Farrell et al. 2009; Fossen 2021) on u and psi."""
 
     k_p: float = _gain(1.0, "m/s", True, 100.0)       # position gain of the commanded velocity (eq. 18's form)
     C: float = _gain(4.0, "m^2", True)                # smoothing constant of that gain
@@ -139,14 +139,10 @@ class BaselineLaw:
     def limit(self, tau_u_raw, tau_r_raw):
         """Rate limits, then magnitude limits (dssmc.py's order), of a finite command (a
         non-finite one, from a non-finite input, counts as zero thrust); remembers it."""
-        xp, lim = self.m, self.lim
-        tau_u_raw, tau_r_raw = xp.finite_or_zero(tau_u_raw), xp.finite_or_zero(tau_r_raw)
-        pu, pr = self.tau_prev
-        du, dr = self.dt * lim.dtau_u_max, self.dt * lim.dtau_r_max
-        tau_u = xp.clip(xp.clip(tau_u_raw, pu - du, pu + du), -lim.tau_u_max, lim.tau_u_max)
-        tau_r = xp.clip(xp.clip(tau_r_raw, pr - dr, pr + dr), -lim.tau_r_max, lim.tau_r_max)
-        self.tau_prev = (tau_u, tau_r)
-        return tau_u, tau_r
+        xp = self.m
+        self.tau_prev = limited(xp, xp.finite_or_zero(tau_u_raw), xp.finite_or_zero(tau_r_raw), self.tau_prev,
+                                self.lim, self.dt)
+        return self.tau_prev
 
     def finish(self, state, tau, raw, d_hat, **named) -> tuple:
         """Observer update with the applied command; the step's terms (0 where a law has none)."""
