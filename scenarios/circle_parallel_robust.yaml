@@ -1,7 +1,9 @@
 # Paper case 1 (circle_parallel.yaml: its path, vessels, limits and disturbance) with the robust
 # configuration of the same law (docs/robust.md): the gains found by scripts/tune.sh (objective
 # robust, 12 runs a trial on the tuning seeds), the same for every vessel; T1, T2, lambda1, eta1,
-# eps1, eps2 are the paper's.  scripts/levers.sh measures each change against the paper's.
+# eps1, eps2 are the paper's; and the followers' formation frame from the leader's heading
+# through a 2 s tracking filter (formation.py).  Tuned on the exact state; with RTK sensing
+# see circle_parallel_robust_rtk.yaml.  scripts/levers.sh measures each change against the paper's.
 name: circle_parallel_robust
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -16,7 +18,8 @@ disturbance:
   sway:  {bias: 0.0, terms: [{amplitude: 0.8, omega: 0.01}]}
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
-controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false}
+controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
+             leader_heading_filter_s: 2.0}
 vessels:
   - name: leader
     role: leader

@@ -42,7 +42,7 @@ FILE_LAYER = {
     "test_headless_cli.py": "system", "test_run_scripts.py": "system", "test_faults.py": "system",
     "test_hosts.py": "system",
     "test_scale.py": "system", "test_report.py": "system", "test_viewer.py": "system",
-    "test_cluster.py": "system", "test_tune.py": "system", "test_robust.py": "system", "test_compare.py": "system",
+    "test_cluster.py": "system", "test_tune.py": "system", "test_robust.py": "system", "test_formations.py": "system", "test_compare.py": "system",
 }
 # tests of the lab tools, wherever they stand (by name)
 PERF_WORDS = ("bench", "recorder_study", "chain_probe", "cpu_latency", "repeat_test", "soak", "_a_study_",

@@ -11,16 +11,22 @@ CASES = ("circle_parallel", "straight_triangle")
 
 
 @pytest.mark.unit
+@pytest.mark.parametrize("suffix", ["_robust", "_robust_rtk"])
 @pytest.mark.parametrize("case", CASES)
-def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, case):
-    paper, robust = (read_scenario_data(repo / "scenarios" / f"{case}{s}.yaml") for s in ("", "_robust"))
-    assert robust["name"] == f"{case}_robust"
+def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, case, suffix):
+    """_robust: tuned on the exact state; _robust_rtk: tuned on RTK sensing through the EKF, and
+    it runs with those sensors."""
+    paper, robust = (read_scenario_data(repo / "scenarios" / f"{case}{s}.yaml") for s in ("", suffix))
+    assert robust["name"] == f"{case}{suffix}"
     for key in set(paper) | set(robust):
-        if key not in ("name", "controller", "vessels"):
+        if key not in ("name", "controller", "vessels", "sensors"):
             assert robust.get(key) == paper.get(key), key          # path, disturbance, model, timing ...
     for pv, rv in zip(paper["vessels"], robust["vessels"], strict=True):
         assert {k: v for k, v in rv.items() if k != "gains"} == {k: v for k, v in pv.items() if k != "gains"}
-    assert load_scenario(repo / "scenarios" / f"{case}_robust.yaml").lvtd      # the method keeps its LVTD
+    sc = load_scenario(repo / "scenarios" / f"{case}{suffix}.yaml")
+    assert sc.lvtd                                                  # the method keeps its LVTD
+    sensed = suffix == "_robust_rtk"
+    assert (sc.sensors.preset == "rtk") == sensed and (sc.controller["estimator"] == "ekf") == sensed
 
 
 def test_the_lever_table_has_a_row_per_lever(tmp_path):
@@ -33,6 +39,17 @@ def test_the_lever_table_has_a_row_per_lever(tmp_path):
     assert table["the paper's configuration"]["tv_over_paper"] == 1.0
     for r in table.values():
         assert 0.0 <= r["mc_converged"] <= 1.0 and r["rms_max_m"] > 0
+
+
+def test_shipped_only_in_another_condition_and_band(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert levers.main(["--runs", "1", "--cases", "straight_triangle", "--workers", "1", "--condition", "standalone",
+                        "--band", "1.0", "--shipped-only", "--out", str(out)]) == 0
+    rep = json.loads((out / "levers.json").read_text())
+    assert rep["condition"] == "standalone" and rep["band_m"] == 1.0
+    assert list(rep["table"]["straight_triangle"]) == ["robust, as shipped", "the paper's configuration"]
+    assert levers.main(["--band", "0", "--out", str(out)]) == 2
+    assert "--band must be in [0.01, 100] m" in capsys.readouterr().err
 
 
 @pytest.mark.unit
@@ -65,3 +82,79 @@ def test_the_heading_filter_is_off_by_default(circle_path):
     sc = load_scenario(circle_path)
     assert sc.controller["leader_heading_filter_s"] == 0.0
     assert all(f.heading_filter is None for f in Formation(sc).followers)
+
+
+@pytest.mark.unit
+def test_the_accel_filter_passes_a_steady_turn_and_smooths_jitter():
+    """A leader on case 1's circle (1 m/s, 0.05 rad/s): its centripetal acceleration, 0.05
+    m/s^2, turns with it.  Through the filter (T = 2 s) it lags by about r T of itself, and
+    noise on it is at least five times smaller."""
+    import math
+
+    import numpy as np
+
+    from usv_formation.core.formation import AccelFilter
+    from usv_formation.core.geometry import LeaderState
+    f, rng = AccelFilter(2.0, 0.01), np.random.default_rng(2)
+    err, noise = [], []
+    for k in range(6000):
+        a = 0.05 * np.array([math.cos(0.05 * 0.01 * k), math.sin(0.05 * 0.01 * k)])
+        n = rng.normal(0.0, 0.05, 2)
+        out = f(LeaderState(0.0, 0.0, 0.0, 1.0, 0.0, 0.05, *(a + n), 0.3))
+        if k > 3000:
+            err.append(np.hypot(out.x_ddot - a[0], out.y_ddot - a[1]))
+            noise.append(out.x_ddot - a[0])
+    assert out.r_dot == 0.3 and out.x_dot == 1.0                 # only the acceleration is filtered
+    assert np.mean(err) < 0.05 * 0.05 * 2.0 * 2 + 0.01
+    assert np.std(noise) < 0.05 / 5
+
+
+@pytest.mark.unit
+def test_the_velocity_filter_follows_an_accelerating_leader_without_lag_and_smooths_noise():
+    """A leader accelerating at 0.05 m/s^2 along x, its velocity with 0.05 m/s of noise: the
+    complementary filter (T = 2 s) has no steady lag, its noise at least five times smaller;
+    a first-order low-pass filter of the same T would lag by T a = 0.1 m/s."""
+    import numpy as np
+
+    from usv_formation.core.formation import VelocityFilter
+    from usv_formation.core.geometry import LeaderState
+    f, rng, err = VelocityFilter(2.0, 0.01), np.random.default_rng(3), []
+    for k in range(6000):
+        v = 0.5 + 0.05 * 0.01 * k
+        out = f(LeaderState(0.0, 0.0, 0.0, v + rng.normal(0.0, 0.05), rng.normal(0.0, 0.05), 0.0, 0.05, 0.0, 0.0))
+        if k > 3000:
+            err.append(out.x_dot - v)
+    assert abs(np.mean(err)) < 0.005 and np.std(err) < 0.05 / 5
+    assert out.x_ddot == 0.05 and out.psi == 0.0                     # only the velocity is filtered
+
+
+@pytest.mark.unit
+def test_the_accel_filter_is_off_by_default_and_bounded(circle_path, tmp_path, capsys):
+    from usv_formation.core.formation import Formation
+    from usv_formation.scenario import ScenarioError
+    sc = load_scenario(circle_path)
+    assert sc.controller["leader_accel_filter_s"] == 0.0
+    assert sc.controller["leader_velocity_filter_s"] == 0.0
+    assert all(f.accel_filter is None and f.velocity_filter is None for f in Formation(sc).followers)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"base: {circle_path}\ncontroller: {{leader_accel_filter_s: 20.0}}\n")
+    with pytest.raises(ScenarioError, match="leader_accel_filter_s"):
+        load_scenario(bad)
+
+
+@pytest.mark.integration
+def test_the_robust_configuration_on_rtk_through_the_ros_graph_equals_the_headless_run(tmp_path, repo):
+    """Case 1's robust file for RTK sensing (the followers' filters of the leader's state on, RTK
+    sensors, the EKF): the lock-step graph's nodes give the headless numbers bit for bit."""
+    from rosutil import private_domain
+    from test_ros_graph import assert_same_metrics
+
+    from usv_formation.core.runner import run_headless
+    from usv_formation.inprocess import run_graph
+    p = tmp_path / "robust_rtk.yaml"
+    p.write_text(f"base: {repo / 'scenarios' / 'circle_parallel_robust_rtk.yaml'}\nname: robust_rtk\nduration: 2.0\n")
+    sc = load_scenario(p)
+    assert sc.controller["leader_heading_filter_s"] > 0 and sc.controller["leader_accel_filter_s"] > 0
+    with private_domain() as domain:
+        assert run_graph(p, domain, tmp_path / "metrics.json") == 0
+    assert_same_metrics(json.loads((tmp_path / "metrics.json").read_text()), run_headless(sc).metrics, tol=0.0)

@@ -111,8 +111,21 @@ def test_two_tuners_share_one_study(short, tmp_path):
     assert all(t.state.name in ("COMPLETE", "PRUNED") for t in trials)
 
 
+def test_a_condition_tunes_under_its_sensors_and_keeps_them_in_the_best(short, tmp_path):
+    """--condition rtk: the trials run on RTK sensing through the EKF, and best.yaml (scored
+    again in final/) holds those sensors; a study of another condition is another study."""
+    out = tmp_path / "t"
+    assert _tune(short, out, "--trials", "1", "--condition", "rtk") == 0
+    best = load_scenario(out / "best.yaml")
+    assert best.sensors.preset == "rtk" and best.controller["estimator"] == "ekf"
+    assert load_scenario(short).sensors.preset == "ideal"
+    assert tune.main([str(short), "--trials", "1", "--runs", "4", "--final-runs", "2", "--space",
+                      str(short.parent / "space.yaml"), "--out", str(out)]) == 2      # same file, condition plant_error
+
+
 @pytest.mark.parametrize("args, space, expect", [
     (["--objective", "fastest"], SPACE, "error: --objective 'fastest': not one of robust, rms, settling"),
+    (["--condition", "storm"], SPACE, "error: --condition 'storm': not one of ideal, plant_error, rtk"),
     (["--trials", "0"], SPACE, "error: --trials must be at least 1, got 0"),
     ([], "gains.k1: {low: 6.0, high: 2.0}\n", "space.yaml: gains.k1: low 6 is above high 2"),
     ([], "gains.k1: {low: 0.0, high: 2.0, log: true}\n", "gains.k1: a log range needs low > 0"),

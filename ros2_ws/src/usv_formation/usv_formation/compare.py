@@ -38,26 +38,11 @@ from usv_sim.core.metrics import formation_errors
 
 from .cli import caller_path, out_folder
 from .cluster import ClusterError, run_chunks
-from .montecarlo import DEFAULT_DRAWS, merged
+from .montecarlo import CONDITIONS, merged
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
 REPO_SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 LAW_ROWS = ("dssmc", "pid_los", "backstepping", "nmpc", "paper")
-_RTK = {"sensors": "rtk", "controller": {"estimator": "ekf"}}
-# the moderate sea of scenarios/*_sea.yaml: a 1-knot current, Beaufort 5 wind and sea state 4
-# waves, scaled to the model's size (Froude, 1:70; docs/sensing.md)
-SEA = {"environment": {"current": {"speed": 0.06, "direction": 0.7853981633974483},
-                       "wind": {"speed": 1.2, "direction": 1.5707963267948966, "gust_std": 0.25,
-                                "gust_time_constant": 5.0},
-                       "waves": {"significant_height": 0.03, "peak_period": 1.0, "direction": 1.0471975511965976}}}
-_NO_PLANT_ERROR = {"plant_error": {"mass": 0.0, "damping": 0.0}}
-CONDITIONS = {
-    "ideal": {**DEFAULT_DRAWS, **_NO_PLANT_ERROR},          # exact state; random phases and starts
-    "plant_error": DEFAULT_DRAWS,                             # and +-20 % masses and damping
-    "rtk": {**DEFAULT_DRAWS, **_RTK},                         # RTK GNSS, heading, gyro, EKF
-    "standalone": {**DEFAULT_DRAWS, "sensors": "standalone", "controller": {"estimator": "ekf"}},
-    "sea": {**DEFAULT_DRAWS, **_RTK, **SEA},                  # rtk in current, wind and waves
-}
 SCORES = ("converged", "settling_s", "iae_m_s", "steady_rms_m", "steady_max_m", "tv_tau_u", "tv_tau_r",
           "energy_tau_u", "energy_tau_r", "saturated_s", "control_us", "solver_failures")
 FIGURE_EVERY = 10      # steps between the points of a figure's error trace

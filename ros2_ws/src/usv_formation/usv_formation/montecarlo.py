@@ -62,6 +62,25 @@ def merged(data: dict, overrides: dict) -> dict:
 # montecarlo.sh's draws with its default options (the tuner's and levers.sh's runs)
 DEFAULT_DRAWS = _overrides(argparse.Namespace(plant_error=0.2, spread=1.0, random_phases=True))
 
+# What a run draws and senses, by name (compare.sh's conditions, levers.sh's and tune.sh's
+# --condition): montecarlo.sh's draws, with or without the plant error, and with the sensors
+# and the EKF, or the rtk sensors in a moderate sea.
+_RTK = {"sensors": "rtk", "controller": {"estimator": "ekf"}}
+# the moderate sea of scenarios/*_sea.yaml: a 1-knot current, Beaufort 5 wind and sea state 4
+# waves, scaled to the model's size (Froude, 1:70; docs/sensing.md)
+SEA = {"environment": {"current": {"speed": 0.06, "direction": 0.7853981633974483},
+                       "wind": {"speed": 1.2, "direction": 1.5707963267948966, "gust_std": 0.25,
+                                "gust_time_constant": 5.0},
+                       "waves": {"significant_height": 0.03, "peak_period": 1.0, "direction": 1.0471975511965976}}}
+_NO_PLANT_ERROR = {"plant_error": {"mass": 0.0, "damping": 0.0}}
+CONDITIONS = {
+    "ideal": {**DEFAULT_DRAWS, **_NO_PLANT_ERROR},          # exact state; random phases and starts
+    "plant_error": DEFAULT_DRAWS,                             # and +-20 % masses and damping
+    "rtk": {**DEFAULT_DRAWS, **_RTK},                         # RTK GNSS, heading, gyro, EKF
+    "standalone": {**DEFAULT_DRAWS, "sensors": "standalone", "controller": {"estimator": "ekf"}},
+    "sea": {**DEFAULT_DRAWS, **_RTK, **SEA},                  # rtk in current, wind and waves
+}
+
 
 def batch_job(job) -> list[dict]:
     """One task: (scenario data, its source's name, seeds, lvtd) -> run_batch's metrics.  It

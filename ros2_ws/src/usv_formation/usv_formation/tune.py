@@ -38,7 +38,7 @@ import yaml
 
 from .cli import caller_path, out_folder
 from .cluster import ClusterError
-from .montecarlo import DEFAULT_DRAWS, _with_overrides, run_seeds, single_job
+from .montecarlo import CONDITIONS, _with_overrides, merged, run_seeds, single_job
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
 TUNE_SEED0 = 1_000_000          # the tuning seeds; montecarlo.sh's start at 0
@@ -277,7 +277,11 @@ def _main(argv: list[str]) -> int:
     ap.add_argument("--final-runs", type=int, default=200, help="runs that score the best trial, seeds from --seed")
     ap.add_argument("--seed", type=int, default=0, help="first seed of the final scoring (and the sampler's seed)")
     ap.add_argument("--workers", type=int, default=None, help="processes on this machine for a trial's runs (default 1)")
+    ap.add_argument("--condition", default="plant_error", help=f"what each run draws and senses: one of "
+                    f"{', '.join(CONDITIONS)} (montecarlo.CONDITIONS; default plant_error)")
     args = ap.parse_args(argv)
+    if args.condition not in CONDITIONS:
+        raise TuneError(f"--condition '{args.condition}': not one of {', '.join(CONDITIONS)}")
     if args.objective not in OBJECTIVES:
         raise TuneError(f"--objective '{args.objective}': not one of {', '.join(OBJECTIVES)}")
     if args.trials < 1:
@@ -290,7 +294,7 @@ def _main(argv: list[str]) -> int:
     if args.cluster and args.workers is not None:
         raise TuneError("--workers and --cluster: choose one (a cluster has its own workers)")
     path = caller_path(args.scenario)
-    data = _with_overrides(path, DEFAULT_DRAWS)
+    data = _with_overrides(path, CONDITIONS[args.condition])
     base = parse_scenario(data, str(path))
     space = read_space(str(caller_path(args.space)) if args.space else None, base.controller["law"])
     _check_space(data, space, str(path))
@@ -332,7 +336,10 @@ def _main(argv: list[str]) -> int:
         study.optimize(objective, n_trials=left, catch=(), callbacks=[_progress])
     _plot(study, out / "study.png")
     best = study.best_trial
-    best_data = dict(apply(read_scenario_data(path), best.params), name=f"{base.name}_tuned")
+    # the scenario file with the best parameters; a condition's sensors and estimator with it
+    # (the final runs score it in the condition it was tuned in; montecarlo.sh draws the rest)
+    sensed = {k: v for k, v in CONDITIONS[args.condition].items() if k in ("sensors", "controller", "environment")}
+    best_data = dict(apply(merged(read_scenario_data(path), sensed), best.params), name=f"{base.name}_tuned")
     (out / "best.yaml").write_text(
         f"# tuned by scripts/tune.sh {' '.join(argv)} (trial {best.number}, score {best.value:.4g} on seeds "
         f"{seeds[0]}..{seeds[-1]});\n# scored again on seeds {args.seed}..{args.seed + args.final_runs - 1}: "

@@ -66,6 +66,10 @@ class ControllerSections:
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
             # formation.py: the followers' formation frame from a filtered leader heading [s]; 0: off
             "leader_heading_filter_s": rc.number("leader_heading_filter_s", 0.0, lo=0.0, hi=10.0),
+            # formation.py: the followers take the leader's acceleration through a filter [s]; 0: off
+            "leader_accel_filter_s": rc.number("leader_accel_filter_s", 0.0, lo=0.0, hi=10.0),
+            # formation.py: ... and the leader's velocity through a complementary filter [s]; 0: off
+            "leader_velocity_filter_s": rc.number("leader_velocity_filter_s", 0.0, lo=0.0, hi=10.0),
             # estimator.py: what stands between the sensors and the law (none with sensors: ideal)
             "estimator": rc.string("estimator", "none", choices=ESTIMATORS),
             "estimator_disturbance_rate": rc.vector("estimator_disturbance_rate", 3, [3.0, 1.0, 3.0], lo=0.0,

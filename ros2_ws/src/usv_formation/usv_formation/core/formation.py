@@ -123,6 +123,53 @@ class HeadingFilter:
         return leader._replace(psi=self.psi, r=self.r, r_dot=r_dot)
 
 
+class AccelFilter:
+    """The leader's acceleration through a first-order filter (`controller.leader_accel_filter_s:
+    T`, 0 = off).  A follower's desired point, eq. (6), has the second derivative
+    x_fd'' = x_l'' - r_l' b - r_l^2 a (geometry.follower_reference), and the leader's
+    acceleration x_l'' comes from its model, its command and its disturbance estimate
+    (LeaderControl), which carry every jitter of its command.  Through eq. (28) and the
+    dynamic-surface filter's derivative X_p' (eq. 30, divided by T2) it reaches the
+    follower's yaw moment.  Here x_l'', y_l'' go through eq. (21)'s filter of time constant
+    T; a steady turn's acceleration turns slowly (r_l a_l), so its lag is r_l T of it."""
+
+    def __init__(self, T: float, dt: float):
+        self.x, self.y = FirstOrderFilter(T, dt), FirstOrderFilter(T, dt)
+        self.started = False
+
+    def __call__(self, leader: LeaderState) -> LeaderState:
+        if not self.started:
+            self.x.reset(leader.x_ddot + 0.0)
+            self.y.reset(leader.y_ddot + 0.0)
+            self.started = True
+        return leader._replace(x_ddot=self.x(leader.x_ddot)[0], y_ddot=self.y(leader.y_ddot)[0])
+
+
+class VelocityFilter:
+    """The leader's velocity through a complementary filter (`controller.leader_velocity_filter_s:
+    T`, 0 = off).  The leader's estimated velocity x_l' enters eq. (6)'s first derivative
+    x_fd' = x_l' - r_l b one to one, so its noise reaches the virtual velocities, eq. (18),
+    unscaled.  A plain low-pass filter would lag an accelerating leader by T x_l''; this one
+    integrates the leader's acceleration (its model's, after AccelFilter when that is on)
+    and corrects towards the received velocity with time constant T,
+
+        v_f(k) = v_f(k-1) + h (a_l(k) + (v_l(k) - v_f(k-1)) / T),
+
+    so a smooth motion passes with no lag and velocity noise faster than 1/T is smoothed."""
+
+    def __init__(self, T: float, dt: float):
+        self.T, self.dt = T, dt
+        self.vx = self.vy = None
+
+    def __call__(self, leader: LeaderState) -> LeaderState:
+        if self.vx is None:
+            self.vx, self.vy = leader.x_dot + 0.0, leader.y_dot + 0.0
+        else:
+            self.vx = self.vx + self.dt * (leader.x_ddot + (leader.x_dot - self.vx) / self.T)
+            self.vy = self.vy + self.dt * (leader.y_ddot + (leader.y_dot - self.vy) / self.T)
+        return leader._replace(x_dot=self.vx, y_dot=self.vy)
+
+
 class FollowerControl:
     """One follower: DSSMC on the desired point eq. (6) offset (L_x, L_y) from the leader.
 
@@ -140,6 +187,10 @@ class FollowerControl:
         self.yaw_accel_feedforward = scenario.controller["leader_yaw_accel_feedforward"]
         T = scenario.controller["leader_heading_filter_s"]
         self.heading_filter = HeadingFilter(T, scenario.control_period) if T > 0 else None
+        T = scenario.controller["leader_accel_filter_s"]
+        self.accel_filter = AccelFilter(T, scenario.control_period) if T > 0 else None
+        T = scenario.controller["leader_velocity_filter_s"]
+        self.velocity_filter = VelocityFilter(T, scenario.control_period) if T > 0 else None
         spec = LinkSpec(**scenario.link)
         self.link = None
         if spec.any():
@@ -169,6 +220,10 @@ class FollowerControl:
             leader = extrapolate(held[1], (k - held[0]) * self.dt)
         if self.heading_filter is not None:
             leader = self.heading_filter(leader)
+        if self.accel_filter is not None:
+            leader = self.accel_filter(leader)
+        if self.velocity_filter is not None:
+            leader = self.velocity_filter(leader)
         if not self.yaw_accel_feedforward:
             leader = leader._replace(r_dot=0.0 * leader.r_dot)   # keeps a batch's array shape
         ref = follower_reference(leader, *self.offset)

@@ -1,0 +1,127 @@
+"""`scripts/formations.sh [--runs N] [--condition C] [--followers 5 10 20] [--shapes v line]
+[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--workers W] [--out DIR]`: the robust configuration on
+larger formations (docs/robust.md's targets).
+
+For each path, shape and size it generates the formation (generate.py: one leader, N
+followers in a V or line abreast, `--spacing` between neighbouring slots) from a robust
+configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK sensing, or
+`--robust _robust`: circle_parallel_robust.yaml; its controller, and its leader's and first
+follower's gains and limits):
+  circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
+  wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
+          duration, with the robust file's controller options and gains.
+Then N Monte Carlo runs of each (seeds 0 .. N-1) in `--condition` (montecarlo.CONDITIONS,
+default rtk): the converged share, the steady formation RMS median and 90th percentile, and
+the settling time's 90th percentile.  Prints the table as Markdown and writes
+DIR/formations.json and the generated scenarios to DIR/scenarios/.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .cli import caller_path, out_folder
+from .generate import generate
+from .levers import mc_summary
+from .montecarlo import CONDITIONS, merged, run_seeds
+from .scenario import ScenarioError, parse_scenario, read_scenario_data
+
+SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
+
+
+def robust_file(suffix: str) -> Path:
+    return SCENARIOS / f"circle_parallel{suffix}.yaml"
+
+
+def robust_on_wide(robust: dict, wide: dict) -> dict:
+    """wide_circle.yaml's path, start and duration with the robust file's controller, sensors
+    and its leader's and followers' gains and limits (its first follower's for every follower)."""
+    out = json.loads(json.dumps(wide))
+    out["name"] = "wide_circle_robust"
+    out["controller"] = {**wide.get("controller", {}), **robust.get("controller", {})}
+    if "sensors" in robust:                        # a file tuned on sensors runs with them
+        out["sensors"] = robust["sensors"]
+    for v in out["vessels"]:
+        src = robust["vessels"][0] if v["role"] == "leader" else robust["vessels"][1]
+        v["gains"], v["limits"] = dict(src["gains"]), dict(src["limits"])
+    return out
+
+
+def formation_row(data: dict, source: str, runs: int, condition: str, workers: int) -> dict:
+    s = parse_scenario(data, source)
+    results, _ = run_seeds(merged(data, CONDITIONS[condition]), source, list(range(runs)), None, workers)
+    return {"vessels": len(s.vessels), **mc_summary(results, s.band_m)}
+
+
+def _fmt(v: float, spec: str, infinite: str) -> str:
+    return infinite if v == float("inf") else format(v, spec)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="formations", description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--condition", choices=list(CONDITIONS), default="rtk")
+    ap.add_argument("--followers", type=int, nargs="+", default=[5, 10, 20])
+    ap.add_argument("--shapes", nargs="+", choices=("v", "line"), default=["v", "line"])
+    ap.add_argument("--paths", nargs="+", choices=("circle", "wide"), default=["circle", "wide"])
+    ap.add_argument("--spacing", type=float, default=5.0, help="between neighbouring slots [m] (default 5, case 1's L)")
+    ap.add_argument("--duration", type=float, default=None, help="each run's duration [s] (default: the path's)")
+    ap.add_argument("--robust", choices=("_robust", "_robust_rtk"), default="_robust_rtk",
+                    help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="runs/formations")
+    args = ap.parse_args(argv)
+    if not 1 <= args.runs <= 100_000:
+        print(f"error: --runs must be in 1..100000, got {args.runs}", file=sys.stderr)
+        return 2
+    if not all(1 <= n <= 500 for n in args.followers) or not 0.5 <= args.spacing <= 1e4:
+        print("error: --followers must be in 1..500 and --spacing in [0.5, 10000] m", file=sys.stderr)
+        return 2
+    out = out_folder(caller_path(args.out))
+    if out is None:
+        return 2
+    (out / "scenarios").mkdir(exist_ok=True)
+    source = robust_file(args.robust)
+    robust = read_scenario_data(source)
+    bases = {"circle": source}
+    if "wide" in args.paths:
+        bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
+        bases["wide"].write_text(yaml.safe_dump(robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml")),
+                                                sort_keys=False))
+    lines = ["| path | shape | followers | MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] |",
+             "|" + "---|" * 7]
+    print("\n".join(lines), flush=True)
+    table = []
+    for path in args.paths:
+        for shape in args.shapes:
+            for n in args.followers:
+                name = f"{path}_{shape}{n}"
+                try:
+                    data = generate(bases[path], n, shape, args.spacing)
+                    if args.duration is not None:
+                        data["duration"] = args.duration
+                    (out / "scenarios" / f"{name}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+                    r = formation_row(data, name, args.runs, args.condition, args.workers)
+                except ScenarioError as exc:           # a --duration the scenario refuses, say
+                    print(f"error: {exc}", file=sys.stderr)
+                    return 2
+                table.append({"path": path, "shape": shape, "followers": n, **r})
+                lines.append(f"| {path} | {shape} | {n} | {r['converged'] * 100:.1f} % | "
+                             f"{_fmt(r['rms_median_m'], '.4f', 'diverged')} | {_fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
+                             f"{_fmt(r['settle_p90_s'], '.1f', 'never')} |")
+                print(lines[-1], flush=True)
+    finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v     # noqa: E731  (JSON: null)
+    (out / "formations.json").write_text(json.dumps(
+        {"runs": args.runs, "condition": args.condition, "robust": args.robust, "spacing_m": args.spacing,
+         "table": [{k: finite(v) for k, v in row.items()} for row in table]}, indent=2) + "\n")
+    print(f"\n{args.runs} Monte Carlo runs per row, condition {args.condition}; wrote {out}/formations.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""scripts/formations.sh (usv_formation/formations.py): the robust configuration on generated
+larger formations, on case 1's circle and the wide circle."""
+import json
+
+import pytest
+
+from usv_formation import formations
+from usv_formation.scenario import load_scenario, read_scenario_data
+
+
+def test_the_table_has_a_row_per_path_shape_and_size(tmp_path):
+    out = tmp_path / "f"
+    assert formations.main(["--runs", "2", "--followers", "2", "3", "--shapes", "line", "--paths", "circle", "wide",
+                            "--duration", "8", "--condition", "plant_error", "--workers", "1", "--out", str(out)]) == 0
+    rep = json.loads((out / "formations.json").read_text())
+    assert [(r["path"], r["followers"], r["vessels"]) for r in rep["table"]] == [
+        ("circle", 2, 3), ("circle", 3, 4), ("wide", 2, 3), ("wide", 3, 4)]
+    for r in rep["table"]:
+        assert 0.0 <= r["converged"] <= 1.0 and (r["rms_median_m"] is None or r["rms_median_m"] > 0)
+    # the wide circle's path with the robust file's controller and gains
+    wide = load_scenario(out / "scenarios" / "wide_line3.yaml")
+    robust = read_scenario_data(formations.robust_file("_robust_rtk"))
+    assert wide.reference["radius"] == 100.0 and wide.duration == 8.0
+    assert wide.controller["lvtd_rr"] == robust["controller"]["lvtd_rr"]
+    assert all(v.gains["C"] == pytest.approx(robust["vessels"][1]["gains"]["C"]) for v in wide.followers)
+
+
+@pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),
+                                          (["--followers", "0"], "--followers must be in 1..500"),
+                                          (["--duration", "-1", "--followers", "1", "--paths", "circle"], "duration")])
+def test_bad_input_is_one_line(tmp_path, capsys, args, expect):
+    assert formations.main(args + ["--out", str(tmp_path / "f"), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert expect in err and err.count("\n") == 1, err
