@@ -3,7 +3,8 @@
 # (docs/robust.md):
 #   scripts/tune.sh scenarios/straight_triangle_robust.yaml --condition rtk \
 #       --space scenarios/spaces/robust_rtk_line.yaml --trials 53 --runs 12 --final-runs 100
-# (its best trial, rounded): the same gains for every vessel, softer position gains than the
+# run as two tuners on one study (so a rerun samples other trials), its best trial rounded:
+# the same gains for every vessel, softer position gains than the
 # paper's (a larger C), real low-pass filters (T1, T2 instead of Table 4's 1e-5 s and 0.1 s),
 # a slower LVTD, and the followers' filters of the leader's heading, acceleration and
 # velocity (formation.py).  scripts/levers.sh --robust _robust_rtk --condition rtk measures
