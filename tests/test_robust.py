@@ -144,17 +144,17 @@ def test_the_accel_filter_is_off_by_default_and_bounded(circle_path, tmp_path, c
 
 @pytest.mark.integration
 def test_the_robust_configuration_on_rtk_through_the_ros_graph_equals_the_headless_run(tmp_path, repo):
-    """Case 1's robust file for RTK sensing (the followers' filters of the leader's state on, RTK
-    sensors, the EKF): the lock-step graph's nodes give the headless numbers bit for bit."""
+    """Case 2's robust file for RTK sensing (the followers' three filters of the leader's state
+    on, RTK sensors, the EKF): the lock-step graph's nodes give the headless numbers bit for bit."""
     from rosutil import private_domain
     from test_ros_graph import assert_same_metrics
 
     from usv_formation.core.runner import run_headless
     from usv_formation.inprocess import run_graph
     p = tmp_path / "robust_rtk.yaml"
-    p.write_text(f"base: {repo / 'scenarios' / 'circle_parallel_robust_rtk.yaml'}\nname: robust_rtk\nduration: 2.0\n")
+    p.write_text(f"base: {repo / 'scenarios' / 'straight_triangle_robust_rtk.yaml'}\nname: robust_rtk\nduration: 2.0\n")
     sc = load_scenario(p)
-    assert sc.controller["leader_heading_filter_s"] > 0 and sc.controller["leader_accel_filter_s"] > 0
+    assert all(sc.controller[f"leader_{x}_filter_s"] > 0 for x in ("heading", "accel", "velocity"))
     with private_domain() as domain:
         assert run_graph(p, domain, tmp_path / "metrics.json") == 0
     assert_same_metrics(json.loads((tmp_path / "metrics.json").read_text()), run_headless(sc).metrics, tol=0.0)
