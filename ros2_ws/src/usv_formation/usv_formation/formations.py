@@ -1,6 +1,6 @@
 """`scripts/formations.sh [--runs N] [--condition C] [--followers 5 10 20] [--shapes v line]
-[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--workers W] [--out DIR]`: the robust configuration on
-larger formations (docs/robust.md's targets).
+[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--workers W]
+[--out DIR]`: the robust configuration on larger formations (docs/robust.md's targets).
 
 For each path, shape and size it generates the formation (generate.py: one leader, N
 followers in a V or line abreast, `--spacing` between neighbouring slots) from a robust
@@ -9,7 +9,7 @@ configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK
 follower's gains and limits):
   circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
   wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
-          duration, with the robust file's controller options and gains.
+          duration, with the robust file's controller options, sensors, gains and limits.
 Then N Monte Carlo runs of each (seeds 0 .. N-1) in `--condition` (montecarlo.CONDITIONS,
 default rtk): the converged share, the steady formation RMS median and 90th percentile, and
 the settling time's 90th percentile.  Prints the table as Markdown and writes
@@ -27,7 +27,7 @@ import yaml
 
 from .cli import caller_path, out_folder
 from .generate import generate
-from .levers import mc_summary
+from .levers import fmt, mc_summary
 from .montecarlo import CONDITIONS, merged, run_seeds
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
@@ -56,10 +56,6 @@ def formation_row(data: dict, source: str, runs: int, condition: str, workers: i
     s = parse_scenario(data, source)
     results, _ = run_seeds(merged(data, CONDITIONS[condition]), source, list(range(runs)), None, workers)
     return {"vessels": len(s.vessels), **mc_summary(results, s.band_m)}
-
-
-def _fmt(v: float, spec: str, infinite: str) -> str:
-    return infinite if v == float("inf") else format(v, spec)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,8 +108,8 @@ def main(argv: list[str] | None = None) -> int:
                     return 2
                 table.append({"path": path, "shape": shape, "followers": n, **r})
                 lines.append(f"| {path} | {shape} | {n} | {r['converged'] * 100:.1f} % | "
-                             f"{_fmt(r['rms_median_m'], '.4f', 'diverged')} | {_fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
-                             f"{_fmt(r['settle_p90_s'], '.1f', 'never')} |")
+                             f"{fmt(r['rms_median_m'], '.4f', 'diverged')} | {fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
+                             f"{fmt(r['settle_p90_s'], '.1f', 'never')} |")
                 print(lines[-1], flush=True)
     finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v     # noqa: E731  (JSON: null)
     (out / "formations.json").write_text(json.dumps(

@@ -106,7 +106,8 @@ def mc_summary(results: list[dict], band: float) -> dict:
             "settle_p90_s": pct(np.where(ok, st, np.inf), 90), "settle_p99_s": pct(np.where(ok, st, np.inf), 99)}
 
 
-def _fmt(v, spec, infinite="never"):
+def fmt(v, spec, infinite="never"):
+    """A table cell: `v` formatted, or `infinite` for None and inf."""
     return infinite if v is None or v == float("inf") else format(v, spec)
 
 
@@ -157,10 +158,10 @@ def main(argv: list[str] | None = None) -> int:
             r = score(data, f"{case}: {label}", args.runs, args.condition, args.workers, args.band)
             r["tv_over_paper"] = r["tau_r_tv"] / base_tv
             table.setdefault(case, {})[label] = r
-            lines.append(f"| {case} | {label} | {_fmt(r['settle_max_s'], '.1f')} | {r['rms_max_m']:.4f} | "
-                         f"{r['tv_over_paper']:.2f} | {r['mc_converged'] * 100:.1f} % | {_fmt(r['mc_rms_median_m'], '.4f', 'diverged')} | "
-                         f"{_fmt(r['mc_rms_p90_m'], '.4f', 'diverged')} | {_fmt(r['mc_settle_p90_s'], '.1f')} | "
-                         f"{_fmt(r['mc_settle_p99_s'], '.1f')} |")
+            lines.append(f"| {case} | {label} | {fmt(r['settle_max_s'], '.1f')} | {r['rms_max_m']:.4f} | "
+                         f"{r['tv_over_paper']:.2f} | {r['mc_converged'] * 100:.1f} % | {fmt(r['mc_rms_median_m'], '.4f', 'diverged')} | "
+                         f"{fmt(r['mc_rms_p90_m'], '.4f', 'diverged')} | {fmt(r['mc_settle_p90_s'], '.1f')} | "
+                         f"{fmt(r['mc_settle_p99_s'], '.1f')} |")
             print(lines[-1], flush=True)
     finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v    # noqa: E731  (JSON: null)
     table = {c: {label: {k: finite(v) for k, v in r.items()} for label, r in rows.items()} for c, rows in table.items()}
