@@ -27,7 +27,7 @@ import yaml
 
 from .cli import caller_path, out_folder
 from .generate import generate
-from .levers import fmt, mc_summary
+from .levers import ROBUST_SUFFIXES, fmt, mc_summary
 from .montecarlo import CONDITIONS, merged, run_seeds
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paths", nargs="+", choices=("circle", "wide"), default=["circle", "wide"])
     ap.add_argument("--spacing", type=float, default=5.0, help="between neighbouring slots [m] (default 5, case 1's L)")
     ap.add_argument("--duration", type=float, default=None, help="each run's duration [s] (default: the path's)")
-    ap.add_argument("--robust", choices=("_robust", "_robust_rtk"), default="_robust_rtk",
+    ap.add_argument("--robust", choices=ROBUST_SUFFIXES, default="_robust_rtk",
                     help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/formations")

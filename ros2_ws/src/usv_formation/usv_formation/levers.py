@@ -29,6 +29,7 @@ from .montecarlo import CONDITIONS, merged, run_seeds
 from .scenario import parse_scenario, read_scenario_data
 
 CASES = ("circle_parallel", "straight_triangle")
+ROBUST_SUFFIXES = ("_robust", "_robust_rtk")     # scenarios/<case><suffix>.yaml: exact state, RTK sensing
 
 
 LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", "anti_windup": "anti-windup",
@@ -118,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     ap.add_argument("--band", type=float, default=None, help="the band [m] of converged and settled (default: the "
                     "scenario's, 0.2)")
-    ap.add_argument("--robust", choices=("_robust", "_robust_rtk"), default="_robust",
+    ap.add_argument("--robust", choices=ROBUST_SUFFIXES, default="_robust",
                     help="the robust files: scenarios/<case>_robust.yaml (tuned on the exact state, the default) or "
                          "<case>_robust_rtk.yaml (tuned on RTK sensing)")
     ap.add_argument("--shipped-only", action="store_true", help="only the robust file as shipped and the paper's")
