@@ -1,11 +1,14 @@
 # Paper case 1 (circle_parallel.yaml: its path, vessels, limits and disturbance) on RTK sensing
 # through the EKF, with the robust configuration of the same law tuned for it (docs/robust.md):
-#   scripts/tune.sh scenarios/circle_parallel_robust.yaml --condition rtk \
-#       --space scenarios/spaces/robust_rtk.yaml --trials 70 --runs 12 --final-runs 100
-# (its best trial, rounded): softer position gains than circle_parallel_robust.yaml (a larger
-# C, a slower p filter T2) and the followers' formation frame from the leader's heading through
-# a 7 s tracking filter (formation.py).  The trial's LVTD rate (14.6) and acceleration filter
-# (0.107 s) measured no different from the paper's LVTD and no filter, so they are left out.
+# the observer's sway estimate in v'_f through a slow sway channel of the observer
+# (observer_bandwidth[1] = 0.047 1/s: a current or wind turning with the vessel is slow, the
+# sensors' noise is not), the leader with gains of its own (a guidance constant C of 206
+# against the followers' 29), and the followers' formation frame from the leader's heading
+# through a 0.78 s tracking filter (formation.py).  Tuned from this file as it was at commit
+# b0b1993 with those two options set (observer_bandwidth[1] = 0.1), 111 trials x 12 runs, the
+# best trial rounded:
+#   scripts/tune.sh scenarios/circle_parallel_robust_rtk.yaml --condition rtk \
+#       --space scenarios/spaces/robust_rtk_roles.yaml --runs 12 --trials 111 --final-runs 100
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
@@ -22,26 +25,26 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
-controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
-             estimator: ekf, leader_heading_filter_s: 7.08}
+controller: {observer_bandwidth: [10.0, 0.0471, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
+             estimator: ekf, leader_heading_filter_s: 0.776, sway_estimate_in_vdot: true}
 vessels:
   - name: leader
     role: leader
     initial: {x: -5.0, y: -25.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 5.76, k2: 6.66, T1: 0.1, T2: 0.702, lambda1: 0.0001, lambda2: 22.4, lambda3: 0.422,
-            eta1: 0.0859, eta2: 0.211, eps1: 0.010, eps2: 0.010, C: 80.3}
+    gains: {k1: 6.76, k2: 4.97, T1: 0.1, T2: 0.406, lambda1: 0.0001, lambda2: 30.1, lambda3: 0.345,
+            eta1: 0.304, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 206.0}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 150.0, dtau_r_max: 100.0}
   - name: follower_1
     role: follower
     offset: {L: 5.0, theta: pi/2}
     initial: {x: -6.0, y: -22.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 5.76, k2: 6.66, T1: 0.1, T2: 0.702, lambda1: 0.0001, lambda2: 22.4, lambda3: 0.422,
-            eta1: 0.0859, eta2: 0.211, eps1: 0.010, eps2: 0.010, C: 42.4}
+    gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
+            eta1: 0.304, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 300.0, dtau_r_max: 200.0}
   - name: follower_2
     role: follower
     offset: {L: 5.0, theta: -pi/2}
     initial: {x: -6.0, y: -32.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 5.76, k2: 6.66, T1: 0.1, T2: 0.702, lambda1: 0.0001, lambda2: 22.4, lambda3: 0.422,
-            eta1: 0.0859, eta2: 0.211, eps1: 0.016, eps2: 0.016, C: 42.4}
+    gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
+            eta1: 0.304, eta2: 0.339, eps1: 0.016, eps2: 0.016, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 15.0, dtau_u_max: 150.0, dtau_r_max: 100.0}

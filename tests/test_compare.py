@@ -88,10 +88,11 @@ def test_a_larger_formation_takes_case_1s_common_gains_on_every_vessel(repo):
     v5 = read_scenario_data(repo / "scenarios" / "wide_circle_v5.yaml")
     robust = read_scenario_data(repo / "scenarios" / "circle_parallel_robust.yaml")
     out = compare.with_overlay(v5, compare.overlay_of(robust), "circle_parallel_robust.yaml")
-    tuned = robust["vessels"][0]["gains"]
+    leader, follower = robust["vessels"][0]["gains"], robust["vessels"][1]["gains"]
     for v, own in zip(out["vessels"], v5["vessels"]):
-        assert v["gains"]["k1"] == tuned["k1"] and v["gains"]["lambda2"] == tuned["lambda2"]    # alike in the file
+        tuned = leader if v["role"] == "leader" else follower          # by role: the leader has its own
+        assert v["gains"]["k1"] == tuned["k1"] and v["gains"]["lambda2"] == tuned["lambda2"]    # alike in the role
         if v["name"] not in ("leader", "follower_1", "follower_2"):
-            assert v["gains"]["eps2"] == own["gains"]["eps2"]       # differs across the file's vessels: kept
+            assert v["gains"]["eps2"] == own["gains"]["eps2"]       # differs across the file's followers: kept
     assert out["controller"]["leader_yaw_accel_feedforward"] is False       # the scenario's own option stays
     parse_scenario(out, "v5 with case 1's robust gains")

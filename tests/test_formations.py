@@ -32,3 +32,17 @@ def test_bad_input_is_one_line(tmp_path, capsys, args, expect):
     assert formations.main(args + ["--out", str(tmp_path / "f"), "--workers", "1"]) == 2
     err = capsys.readouterr().err
     assert expect in err and err.count("\n") == 1, err
+
+
+def test_slot_speeds_and_the_surge_limit_say_which_formations_are_feasible(tmp_path, circle_path):
+    """Case 1: the slot inside the circle (radius 15 m) needs 0.75 m/s, the one outside (25 m)
+    1.25 m/s, at 0.05 rad/s; 30 N gives (-12 + sqrt(12^2 + 4 * 2.5 * 30)) / 5 = 1.814 m/s.  A
+    formation whose outer slots need more is reported, not run."""
+    case1 = load_scenario(circle_path)
+    assert formations.slot_speeds(case1) == pytest.approx([0.75, 1.25], abs=1e-3)
+    assert formations.top_speed(case1, case1.followers[0]) == pytest.approx(1.8142, abs=1e-4)
+    out = tmp_path / "f"
+    assert formations.main(["--runs", "1", "--followers", "20", "--shapes", "line", "--paths", "circle",
+                            "--duration", "4", "--workers", "1", "--out", str(out)]) == 0
+    row = json.loads((out / "formations.json").read_text())["table"][0]
+    assert not row["feasible"] and row["slot_speed_max_mps"] > row["top_speed_mps"] and "converged" not in row

@@ -69,15 +69,21 @@ def test_a_study_file_of_another_tuning_is_refused(short, tmp_path, capsys, circ
     assert err.count("\n") == 1 and "another scenario, space, objective or --runs" in err, err
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_an_interrupted_study_resumes_with_nothing_lost(repo, short, tmp_path, sig):
+@pytest.mark.parametrize("sig, workers", [(signal.SIGINT, "1"), (signal.SIGTERM, "1"), (signal.SIGINT, "2")])
+def test_an_interrupted_study_resumes_with_nothing_lost(repo, short, tmp_path, sig, workers):
+    """Ctrl-C (to the whole process group, as a terminal sends it: the pool's workers too)
+    or a kill: exit 130, one line, no traceback from a worker."""
     out = tmp_path / "t"
-    cmd = [str(repo / "scripts" / "tune.sh"), str(short), "--trials", "3", "--runs", "4", "--final-runs", "2",
-           "--space", str(short.parent / "space.yaml"), "--out", str(out)]
-    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=repo)
+    runs = "4" if workers == "1" else "8"             # 8: two seeds a stage, so the pool runs
+    cmd = [str(repo / "scripts" / "tune.sh"), str(short), "--trials", "3", "--runs", runs, "--final-runs", "2",
+           "--space", str(short.parent / "space.yaml"), "--out", str(out), "--workers", workers]
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=repo, start_new_session=True)
     for line in p.stderr:
         if line.startswith("[tune] trial 0:"):
-            p.send_signal(sig)                        # Ctrl-C (or a kill), during trial 1
+            if sig == signal.SIGINT:
+                os.killpg(p.pid, sig)                 # Ctrl-C, during trial 1
+            else:
+                p.send_signal(sig)                    # a kill of the tuner alone
             break
     rest = p.stderr.read()
     assert p.wait(timeout=120) == 130, rest
@@ -139,3 +145,54 @@ def test_bad_input_is_one_line(short, tmp_path, capsys, args, space, expect):
     err = capsys.readouterr().err
     assert expect in err and err.count("\n") == 1, err
     assert not (tmp_path / "o" / "study.journal").exists()
+
+
+def test_the_first_trial_is_the_file_as_given(short, tmp_path):
+    """A new study starts from the scenario file's own values (those inside the space), and a
+    number in a path is an element of a list the file gives."""
+    data = yaml.safe_load(short.read_text())
+    data["controller"] = {"observer_bandwidth": [10.0, 2.0, 10.0]}
+    short.write_text(yaml.safe_dump(data))
+    (short.parent / "space.yaml").write_text(
+        "gains.k1: {low: 1.0, high: 7.0}\nvessels.leader.gains.k1: {low: 1.0, high: 9.0}\n"
+        "controller.observer_bandwidth.1: {low: 0.1, high: 3.0, log: true}\n"
+        "gains.lambda2: {low: 1.0, high: 2.0}\n")                       # the file's is outside: sampled
+    out = tmp_path / "t"
+    assert _tune(short, out, "--trials", "1") == 0
+    scen = load_scenario(short)
+    first = _trials(out)[0].params
+    assert first["controller.observer_bandwidth.1"] == 2.0
+    assert first["gains.k1"] == scen.vessels[1].gains["k1"] and first["vessels.leader.gains.k1"] == scen.vessels[0].gains["k1"]
+    assert 1.0 <= first["gains.lambda2"] <= 2.0
+    best = load_scenario(out / "best.yaml")
+    assert best.controller["observer_bandwidth"][1] == 2.0 and best.controller["observer_bandwidth"][0] == 10.0
+    assert tune.apply(data, {"controller.observer_bandwidth.2": 4.0})["controller"]["observer_bandwidth"] == [10.0, 2.0, 4.0]
+    with pytest.raises(tune.TuneError, match="not an element of the file's list of 3"):
+        tune.apply(data, {"controller.observer_bandwidth.3": 4.0})
+    with pytest.raises(tune.TuneError, match="does not give"):
+        tune.apply(data, {"controller.lvtd_rr.0": 4.0})
+
+
+def test_the_effort_objective_counts_the_yaw_moment_against_a_reference(short, tmp_path, capsys):
+    """--objective effort: the yaw moment's variation over the file's own (or --effort-of's),
+    measured once per study; above the reference it costs ten times more."""
+    out = tmp_path / "t"
+    assert _tune(short, out, "--trials", "2", "--objective", "effort") == 0
+    trials = _trials(out)
+    for t in trials:
+        p = t.user_attrs["parts"]
+        ratio = p["tau_r_tv_median"] / p["tau_r_tv_ref"]
+        assert p["tau_r_tv_ref"] > 0
+        assert t.value == pytest.approx(tune.OBJECTIVES["robust"](p) + ratio + 10 * max(0.0, ratio - 1))
+    assert len({t.user_attrs["parts"]["tau_r_tv_ref"] for t in trials}) == 1       # once per study
+    calm = tmp_path / "calm.yaml"                                                # a reference with less to do
+    calm.write_text(f"base: {short}\ndisturbance: {{surge: {{bias: 0.0}}, sway: {{bias: 0.0}}, yaw: {{bias: 0.0}}}}\n")
+    out2 = tmp_path / "t2"
+    assert _tune(short, out2, "--trials", "1", "--objective", "effort", "--effort-of", str(calm)) == 0
+    ref2 = json.loads((out2 / "summary.json").read_text())["best_parts"]["tau_r_tv_ref"]
+    assert ref2 != trials[0].user_attrs["parts"]["tau_r_tv_ref"]
+    capsys.readouterr()
+    assert _tune(short, out2, "--trials", "1", "--objective", "effort") == 2    # another reference: another study
+    assert "another scenario, space, objective" in capsys.readouterr().err
+    assert _tune(short, tmp_path / "t3", "--trials", "1", "--effort-of", str(calm)) == 2
+    assert "--effort-of: only with --objective effort" in capsys.readouterr().err

@@ -18,7 +18,9 @@ this project installed (scripts/setup.sh) and its overlay sourced (scripts/env.s
 """
 from __future__ import annotations
 
+import signal
 from concurrent.futures import ProcessPoolExecutor
+
 
 # a task whose worker died this many times is an error (Dask's distributed.scheduler.allowed-failures)
 ALLOWED_FAILURES = 3
@@ -53,8 +55,24 @@ def run_chunks(fn, jobs: list, workers: int = 1, cluster: str | None = None) -> 
             client.close()
     if workers <= 1 or len(jobs) <= 1:
         return [fn(j) for j in jobs]
-    with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
-        return list(pool.map(fn, jobs))
+    pool = ProcessPoolExecutor(min(workers, len(jobs)), initializer=_worker_signals)
+    try:
+        out = list(pool.map(fn, jobs))
+    except BaseException:            # Ctrl-C, SIGTERM, a job's error: no worker outlives it
+        procs = list(getattr(pool, "_processes", {}).values())    # (the executor keeps no public handle)
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        raise
+    pool.shutdown()
+    return out
+
+
+def _worker_signals() -> None:
+    """A worker leaves Ctrl-C (sent to the whole process group) to its parent, which stops
+    the pool, and ends on SIGTERM: no worker prints a traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def cluster_workers(address: str) -> int:

@@ -6,7 +6,7 @@ Rows, per scenario and condition: the DSSMC with its robust gains, each baseline
 (core/laws.py) with its tuned gains, and the DSSMC with the paper's gains ("paper").  A
 law's gains come from `scenarios/<case>_<law>.yaml` (`<case>_robust.yaml` for the DSSMC),
 made by scripts/tune.sh with one trial budget for every law; a scenario without its own
-files (a larger formation) takes case 1's, the same gains on every vessel.  With --trials
+files (a larger formation) takes case 1's, the same gains on every vessel of a role.  With --trials
 T, each law is first tuned here, T trials of M runs each, on the scenario cut to
 --duration, and the table uses those gains.
 
@@ -60,21 +60,26 @@ def _scenario_file(name: str) -> Path:
 
 
 def overlay_of(data: dict) -> dict:
-    """What a tuned file sets: its controller section, and its vessels' gains (by name)."""
+    """What a tuned file sets: its controller section, and its vessels' gains and roles (by name)."""
     return {"controller": dict(data.get("controller", {})),
-            "gains": {v["name"]: dict(v.get("gains", {})) for v in data["vessels"]}}
+            "gains": {v["name"]: dict(v.get("gains", {})) for v in data["vessels"]},
+            "roles": {v["name"]: v.get("role", "follower") for v in data["vessels"]}}
 
 
 def with_overlay(data: dict, overlay: dict, source: str) -> dict:
     """`data` with a law's controller section and gains: by vessel name where the names
     match; where they do not (a larger formation), each gain the tuned file gives all its
-    vessels alike (the tuner's `gains.X`), over the vessel's own."""
+    vessels of that role alike (the tuner's `gains.X`, or `vessels.leader.gains.X` for a
+    leader of its own), over the vessel's own."""
     out = json.loads(json.dumps(data))
     out["controller"] = {**out.get("controller", {}), **overlay["controller"]}
-    gains = list(overlay["gains"].values())
-    alike = {k: v for k, v in gains[0].items() if all(g.get(k) == v for g in gains)} if gains else {}
+
+    def alike(role: str) -> dict:
+        gains = [g for n, g in overlay["gains"].items() if overlay["roles"].get(n) == role] or \
+            list(overlay["gains"].values())
+        return {k: v for k, v in gains[0].items() if all(g.get(k) == v for g in gains)} if gains else {}
     for v in out["vessels"]:
-        v["gains"] = {**v.get("gains", {}), **overlay["gains"].get(v["name"], alike)}
+        v["gains"] = {**v.get("gains", {}), **overlay["gains"].get(v["name"], alike(v.get("role", "follower")))}
     return out
 
 

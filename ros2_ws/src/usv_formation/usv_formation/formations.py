@@ -12,20 +12,27 @@ follower's gains and limits):
           duration, with the robust file's controller options, sensors, gains and limits.
 Then N Monte Carlo runs of each (seeds 0 .. N-1) in `--condition` (montecarlo.CONDITIONS,
 default rtk): the converged share, the steady formation RMS median and 90th percentile, and
-the settling time's 90th percentile.  Prints the table as Markdown and writes
-DIR/formations.json and the generated scenarios to DIR/scenarios/.
+the settling time's 90th percentile.  A formation is feasible when every slot's speed
+along the path (eq. 6 on the reference path's pose) stays within the top speed the surge
+limit gives each follower (tau_u_max = d11 u + d11_abs u^2, calm water); an infeasible one
+is not run ("where feasible" in the targets) and its row says what it needs.  Prints the
+table as Markdown and writes DIR/formations.json and the generated scenarios to DIR/scenarios/.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from usv_sim.core.scenario import Scenario, VesselSpec
+
 from .cli import caller_path, out_folder
+from .core.formation import make_path
 from .generate import generate
 from .levers import ROBUST_SUFFIXES, fmt, mc_summary
 from .montecarlo import CONDITIONS, merged, run_seeds
@@ -52,10 +59,45 @@ def robust_on_wide(robust: dict, wide: dict) -> dict:
     return out
 
 
+def top_speed(scenario: Scenario, vessel: VesselSpec) -> float:
+    """The steady surge speed of the vessel's full thrust in calm water [m/s]:
+    tau_u_max = d11 u + d11_abs u^2 (eq. 2's damping, nominal model)."""
+    m, tau = scenario.model, vessel.limits.tau_u_max
+    if m.d11_abs == 0.0:
+        return tau / m.d11
+    return (-m.d11 + math.sqrt(m.d11 ** 2 + 4.0 * m.d11_abs * tau)) / (2.0 * m.d11_abs)
+
+
+def slot_speeds(scenario: Scenario, samples: int = 400) -> np.ndarray:
+    """Each follower's largest speed [m/s] along the path if it sat on its slot (eq. 6 with the
+    reference's pose: heading along its velocity, turning at psi' = (x' y'' - y' x'') / |v|^2)."""
+    path = make_path(scenario.reference)
+    off = np.array([f.offset for f in scenario.followers])              # (F, 2) L_x, L_y
+    best = np.zeros(len(off))
+    for t in np.linspace(0.0, scenario.duration, samples):
+        r = path.at(float(t))
+        v2 = r.x_dot ** 2 + r.y_dot ** 2
+        if v2 < 1e-12:
+            continue
+        psi = math.atan2(r.y_dot, r.x_dot)
+        psi_dot = (r.x_dot * r.y_ddot - r.y_dot * r.x_ddot) / v2
+        c, s = math.cos(psi), math.sin(psi)
+        vx = r.x_dot + psi_dot * (-off[:, 0] * s - off[:, 1] * c)
+        vy = r.y_dot + psi_dot * (off[:, 0] * c - off[:, 1] * s)
+        best = np.maximum(best, np.hypot(vx, vy))
+    return best
+
+
 def formation_row(data: dict, source: str, runs: int, condition: str, workers: int) -> dict:
     s = parse_scenario(data, source)
+    need = slot_speeds(s)
+    top = np.array([top_speed(s, f) for f in s.followers])
+    row = {"vessels": len(s.vessels), "slot_speed_max_mps": float(need.max()),
+           "top_speed_mps": float(top.min()), "feasible": bool((need <= top).all())}
+    if not row["feasible"]:
+        return row
     results, _ = run_seeds(merged(data, CONDITIONS[condition]), source, list(range(runs)), None, workers)
-    return {"vessels": len(s.vessels), **mc_summary(results, s.band_m)}
+    return {**row, **mc_summary(results, s.band_m)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
         bases["wide"].write_text(yaml.safe_dump(robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml")),
                                                 sort_keys=False))
-    lines = ["| path | shape | followers | MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] |",
-             "|" + "---|" * 7]
+    lines = ["| path | shape | followers | slot speed max / top speed [m/s] | MC converged | MC RMS median [m] | "
+             "MC RMS p90 [m] | MC settle p90 [s] |", "|" + "---|" * 8]
     print("\n".join(lines), flush=True)
     table = []
     for path in args.paths:
@@ -107,9 +149,13 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"error: {exc}", file=sys.stderr)
                     return 2
                 table.append({"path": path, "shape": shape, "followers": n, **r})
-                lines.append(f"| {path} | {shape} | {n} | {r['converged'] * 100:.1f} % | "
-                             f"{fmt(r['rms_median_m'], '.4f', 'diverged')} | {fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
-                             f"{fmt(r['settle_p90_s'], '.1f', 'never')} |")
+                speeds = f"{r['slot_speed_max_mps']:.2f} / {r['top_speed_mps']:.2f}"
+                if not r["feasible"]:
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | infeasible: not run | | | |")
+                else:
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {r['converged'] * 100:.1f} % | "
+                                 f"{fmt(r['rms_median_m'], '.4f', 'diverged')} | {fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
+                                 f"{fmt(r['settle_p90_s'], '.1f', 'never')} |")
                 print(lines[-1], flush=True)
     finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v     # noqa: E731  (JSON: null)
     (out / "formations.json").write_text(json.dumps(

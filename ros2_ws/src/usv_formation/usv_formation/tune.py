@@ -1,13 +1,15 @@
 """`scripts/tune.sh SCENARIO.yaml --trials N [--runs M] [--objective NAME] [--space SPACE.yaml]
-[--out DIR] [--storage URL] [--cluster ADDRESS] [--final-runs K] [--seed S]`: search the
-controller's gains and options.
+[--out DIR] [--storage URL] [--cluster ADDRESS] [--final-runs K] [--seed S] [--workers W]
+[--condition C] [--effort-of FILE]`: search the controller's gains and options.
 
 Each trial sets the parameters of the search space (a YAML file: a dotted path into the
 scenario file and its range, DEFAULT_SPACE without one) and scores the scenario on M
 Monte Carlo runs (one headless run per seed, with the C kernels; montecarlo.py's draws: ±20 % plant error, ±1 m / ±0.1 rad initial
 spread, random disturbance phases, the scenario's sensors).  Every trial runs the same
 seeds, TUNE_SEED0, TUNE_SEED0 + 1, ... (common random numbers: trials differ only by their
-parameters).  The best trial is then scored again on K fresh runs, seeds S, S + 1, ...
+parameters).  A new study's first trial is the file as given (the space's parameters the
+file sets, inside their ranges; file_values), so the best is never worse than the file
+on the tuning seeds.  The best trial is then scored again on K fresh runs, seeds S, S + 1, ...
 (montecarlo.sh's, default 0), disjoint from the tuning seeds, so the numbers it reports
 are not tuned to their own seeds.
 
@@ -27,7 +29,9 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -98,6 +102,11 @@ OBJECTIVES = {
     "robust": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0,
     "rms": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10,
     "settling": lambda p: 10 * (1 - p["converged_share"]) + p["settling_p90_s"] / 30.0,
+    # robust, and the yaw moment's total variation (median over the runs) over the reference's
+    # on the same seeds (--effort-of, default the file itself): 1 at the reference's effort, and
+    # each 1 % above it costs 0.1 more (as much as one run in a hundred not converging)
+    "effort": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0
+    + p["tau_r_tv_median"] / p["tau_r_tv_ref"] + 10 * max(0.0, p["tau_r_tv_median"] / p["tau_r_tv_ref"] - 1),
 }
 
 
@@ -135,26 +144,69 @@ def read_space(path: str | None, law: str = "dssmc") -> dict:
     return data
 
 
+def _targets(out: dict, name: str) -> tuple[list, list[str]]:
+    """(the mappings a dotted path starts from, the keys left): "gains.X" every vessel's
+    gains, "vessels.NAME.rest" one vessel, any other path the file's top level."""
+    keys = name.split(".")
+    if keys[0] == "gains":
+        return [v.setdefault("gains", {}) for v in out["vessels"]], keys[1:]
+    if keys[0] == "vessels":
+        match = [v for v in out["vessels"] if v.get("name") == keys[1]]
+        if not match:
+            raise TuneError(f"{name}: no vessel named '{keys[1]}' in the scenario")
+        return [match[0]], keys[2:]
+    return [out], keys
+
+
 def apply(data: dict, params: dict) -> dict:
     """A copy of the scenario data with the parameters set: "gains.X" sets every vessel's
-    gain X, "vessels.NAME.rest" one vessel's, any other path the nested key."""
+    gain X, "vessels.NAME.rest" one vessel's, any other path the nested key; a number in
+    the path is an element of a list the file gives ("controller.observer_bandwidth.1")."""
     out = json.loads(json.dumps(data))
     for name, value in params.items():
-        keys = name.split(".")
-        if keys[0] == "gains":
-            targets = [v.setdefault("gains", {}) for v in out["vessels"]]
-            keys = keys[1:]
-        elif keys[0] == "vessels":
-            match = [v for v in out["vessels"] if v.get("name") == keys[1]]
-            if not match:
-                raise TuneError(f"{name}: no vessel named '{keys[1]}' in the scenario")
-            targets, keys = [match[0]], keys[2:]
-        else:
-            targets = [out]
+        targets, keys = _targets(out, name)
         for t in targets:
             for k in keys[:-1]:
-                t = t.setdefault(k, {})
-            t[keys[-1]] = value
+                t = t[int(k)] if isinstance(t, list) else t.setdefault(k, {})
+            if isinstance(t, list):
+                if not keys[-1].isdigit() or int(keys[-1]) >= len(t):
+                    raise TuneError(f"{name}: '{keys[-1]}' is not an element of the file's list of {len(t)}")
+                t[int(keys[-1])] = value
+            elif keys[-1].isdigit():
+                raise TuneError(f"{name}: the space sets an element of a list the scenario file does not give")
+            else:
+                t[keys[-1]] = value
+    return out
+
+
+def file_values(data: dict, space: dict) -> dict:
+    """The space's parameters as the scenario file sets them, where it does and the value is
+    inside the space (the study's first trial, so the tuning starts from the file).  For
+    "gains.X", the value of the first vessel that no "vessels.NAME.gains.X" of the space
+    sets on its own."""
+    data = json.loads(json.dumps(data))          # (_targets may add an empty gains mapping)
+    out = {}
+    for name, r in space.items():
+        try:
+            targets, keys = _targets(data, name)
+        except TuneError:
+            continue
+        if name.startswith("gains."):
+            own = {n.split(".")[1] for n in space if n.startswith("vessels.") and n.endswith(f".{name}")}
+            targets = [v["gains"] for v in data["vessels"] if v.get("name") not in own] or targets
+        value = targets[0]
+        for k in keys:
+            if isinstance(value, list) and k.isdigit() and int(k) < len(value):
+                value = value[int(k)]
+            elif isinstance(value, dict) and k in value:
+                value = value[k]
+            else:
+                value = None
+                break
+        inside = value in r["choices"] if "choices" in r else (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and r["low"] <= value <= r["high"])
+        if value is not None and inside:
+            out[name] = value
     return out
 
 
@@ -191,6 +243,9 @@ def open_study(storage_url: str, data: dict, space: dict, objective: str, runs: 
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    for h in logging.getLogger("optuna").handlers:
+        if not any(isinstance(f, _QuietWhenStopping) for f in h.filters):
+            h.addFilter(_QuietWhenStopping())
     if "://" in storage_url:
         storage = storage_url
     else:
@@ -204,6 +259,9 @@ def open_study(storage_url: str, data: dict, space: dict, objective: str, runs: 
     if held is None:
         study.set_user_attr("fingerprint", fp)
         study.set_user_attr("what", {"scenario": data.get("name"), "objective": objective, "runs": runs})
+        start = file_values(data, space)
+        if start:                        # trial 0: the file as it is (the rest of the space sampled)
+            study.enqueue_trial(start)
     elif held != fp:
         raise TuneError(f"{storage_url}: its study '{name}' tuned {study.user_attrs.get('what')}, another scenario, "
                         "space, objective or --runs than this one: give another --out or --storage")
@@ -234,14 +292,43 @@ def _plot(study, path: Path) -> None:
     plt.close(fig)
 
 
+_PENDING = []        # an interrupt that came while Optuna wrote its storage, raised after it
+_STOPPING = []       # set once we stop: Optuna's own report of the interrupted trial is dropped
+
+
 def _interrupt(signum, frame):
+    """Ctrl-C or SIGTERM: stop now, unless Optuna is writing the study (a journal line, its
+    lock): then at the next of our checkpoints (_checkpoint), so the study stays whole."""
+    f = frame
+    while f is not None:
+        if f"{os.sep}optuna{os.sep}storages{os.sep}" in f.f_code.co_filename:
+            _PENDING.append(signum)
+            return
+        f = f.f_back
+    _STOPPING.append(signum)
     raise KeyboardInterrupt
+
+
+def _checkpoint() -> None:
+    if _PENDING:
+        _STOPPING.append(_PENDING.pop())
+        _PENDING.clear()
+        raise KeyboardInterrupt
+
+
+class _QuietWhenStopping(logging.Filter):
+    """Optuna logs an interrupted trial as failed, with its traceback; we say it in one line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not _STOPPING
 
 
 def main(argv: list[str] | None = None) -> int:
     # Ctrl-C and SIGTERM end it alike, also when started with SIGINT ignored (a background job);
     # the caller's handlers come back at the end (tests call main in-process)
     old = {}
+    _PENDING.clear()
+    _STOPPING.clear()
     if threading.current_thread() is threading.main_thread():
         old = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -279,7 +366,11 @@ def _main(argv: list[str]) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes on this machine for a trial's runs (default 1)")
     ap.add_argument("--condition", default="plant_error", help=f"what each run draws and senses: one of "
                     f"{', '.join(CONDITIONS)} (montecarlo.CONDITIONS; default plant_error)")
+    ap.add_argument("--effort-of", default=None, metavar="FILE",
+                    help="--objective effort: the scenario whose yaw-moment variation is 1 (default: SCENARIO)")
     args = ap.parse_args(argv)
+    if args.effort_of is not None and args.objective != "effort":
+        raise TuneError("--effort-of: only with --objective effort")
     if args.condition not in CONDITIONS:
         raise TuneError(f"--condition '{args.condition}': not one of {', '.join(CONDITIONS)}")
     if args.objective not in OBJECTIVES:
@@ -302,11 +393,25 @@ def _main(argv: list[str]) -> int:
     if out is None:
         return 2
     storage = args.storage or str(out / "study.journal")
-    study = open_study(storage, data, space, args.objective, args.runs, args.seed)
+    ref_path = caller_path(args.effort_of) if args.effort_of else path
+    ref_data = _with_overrides(ref_path, CONDITIONS[args.condition]) if args.effort_of else data
+    if args.effort_of:
+        parse_scenario(ref_data, str(ref_path))                 # (a bad file: one line, exit 2)
+    objective_key = args.objective if args.objective != "effort" else \
+        f"effort of {hashlib.sha256(json.dumps(ref_data, sort_keys=True).encode()).hexdigest()[:16]}"
+    study = open_study(storage, data, space, objective_key, args.runs, args.seed)
     score = OBJECTIVES[args.objective]
     workers = args.workers or 1
     seeds = [TUNE_SEED0 + i for i in range(args.runs)]
     stages = [seeds[i::STAGES] for i in range(min(STAGES, len(seeds)))]
+
+    tv_ref = None
+    if args.objective == "effort":        # the reference's effort on the tuning seeds, once per study
+        tv_ref = study.user_attrs.get("tau_r_tv_ref")
+        if tv_ref is None:
+            got, _ = run_seeds(ref_data, str(ref_path), seeds, None, workers, args.cluster, job=single_job)
+            tv_ref = max(_score_parts(got, base.band_m, base.duration)["tau_r_tv_median"], 1e-9)
+            study.set_user_attr("tau_r_tv_ref", tv_ref)
 
     def objective(trial):
         import optuna
@@ -315,9 +420,12 @@ def _main(argv: list[str]) -> int:
         metrics: list[dict] = []
         value = None
         for step, part in enumerate(stages):
+            _checkpoint()
             got, _ = run_seeds(scenario_data, str(path), part, None, workers, args.cluster, job=single_job)
             metrics += got
             parts = _score_parts(metrics, base.band_m, base.duration)
+            if tv_ref is not None:
+                parts["tau_r_tv_ref"] = tv_ref
             value = score(parts)
             trial.report(value, step)
             if step < len(stages) - 1 and trial.should_prune():
@@ -334,6 +442,7 @@ def _main(argv: list[str]) -> int:
           f"{max(left, 0)} to go", file=sys.stderr, flush=True)
     if left > 0:
         study.optimize(objective, n_trials=left, catch=(), callbacks=[_progress])
+    _checkpoint()
     _plot(study, out / "study.png")
     best = study.best_trial
     # the scenario file with the best parameters; a condition's sensors and estimator with it
@@ -373,6 +482,7 @@ def _progress(study, trial) -> None:
     done += [trial.value] if trial.value is not None and not pruned else []   # (it may not be listed as complete yet)
     best = f"{min(done):.4g}" if done else "none yet"
     print(f"[tune] trial {trial.number}: {value} (best {best})", file=sys.stderr, flush=True)
+    _checkpoint()
 
 
 if __name__ == "__main__":
