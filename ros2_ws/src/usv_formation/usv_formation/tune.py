@@ -98,15 +98,23 @@ def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
 # objective -> score of _score_parts' numbers (lower is better); each term is 1 at the
 # robust targets of docs/robust.md (10 cm p90 steady RMS, 30 s p90 settling), and every
 # run that does not converge costs 10 / M
+def _robust(p: dict) -> float:
+    return 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0
+
+
+def _effort(p: dict) -> float:
+    """robust, and the yaw moment's total variation (median over the runs) over the reference's
+    on the same seeds (--effort-of, default the file itself): 1 at the reference's effort, and
+    each 1 % above it costs 0.1 more (as much as one run in a hundred not converging)."""
+    ratio = p["tau_r_tv_median"] / p["tau_r_tv_ref"]
+    return _robust(p) + ratio + 10 * max(0.0, ratio - 1)
+
+
 OBJECTIVES = {
-    "robust": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0,
+    "robust": _robust,
     "rms": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10,
     "settling": lambda p: 10 * (1 - p["converged_share"]) + p["settling_p90_s"] / 30.0,
-    # robust, and the yaw moment's total variation (median over the runs) over the reference's
-    # on the same seeds (--effort-of, default the file itself): 1 at the reference's effort, and
-    # each 1 % above it costs 0.1 more (as much as one run in a hundred not converging)
-    "effort": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0
-    + p["tau_r_tv_median"] / p["tau_r_tv_ref"] + 10 * max(0.0, p["tau_r_tv_median"] / p["tau_r_tv_ref"] - 1),
+    "effort": _effort,
 }
 
 
@@ -311,7 +319,7 @@ def _interrupt(signum, frame):
 
 def _checkpoint() -> None:
     if _PENDING:
-        _STOPPING.append(_PENDING.pop())
+        _STOPPING.extend(_PENDING)
         _PENDING.clear()
         raise KeyboardInterrupt
 
