@@ -1,14 +1,18 @@
 # Paper case 1 (circle_parallel.yaml: its path, vessels, limits and disturbance) with the robust
-# configuration of the same law (docs/robust.md): the gains found by scripts/tune.sh, the
-# leader's k1, k2, lambda2, lambda3 and C its own (it follows the path, not a slot), the
-# followers' the same for both; T1, lambda1, eps1, eps2 are the paper's; and the followers'
-# formation frame from the leader's heading through a 1 s tracking filter (formation.py).
-# Tuned on the exact state with +-20 % plant error, from this file as it was at commit b0b1993,
-# 77 trials x 12 runs, the best trial rounded:
+# configuration of the same law (docs/robust.md): gains found by scripts/tune.sh, the leader's
+# k1, k2, lambda2, lambda3 its own (it follows the path, not a slot), the followers' the same
+# for both; T1, lambda1, eps1, eps2 are the paper's; and the followers' formation frame from the
+# leader's heading through a 1.2 s tracking filter and its acceleration through a 2 s filter
+# (formation.py).
+# Tuned on the exact state with +-20 % plant error, from this file as it was at commit c3d0f8f,
+# with the yaw moment's variation scored against the paper configuration's:
 #   scripts/tune.sh scenarios/circle_parallel_robust.yaml --objective effort \
-#       --space scenarios/spaces/robust_roles.yaml --runs 12 --trials 77 --final-runs 100
-# (with the effort objective as it was then: robust plus the yaw moment's variation over the
-# file's, without today's penalty above it).
+#       --effort-of scenarios/circle_parallel.yaml --space scenarios/spaces/robust_roles.yaml \
+#       --runs 12 --trials 60 --final-runs 100
+# the best trial (43) rounded, and every vessel's C then raised to 2.6 by hand (from 2.41 and
+# the leader's 1.77): the tuner scores the variation's median over Monte Carlo runs, the target
+# is the one run without noise, where the trial was 0.2 % above the paper's.  The acceleration
+# filter then switched on (docs/robust.md: less yaw-moment variation, the same errors).
 # With RTK sensing see circle_parallel_robust_rtk.yaml.  scripts/levers.sh measures each change
 # against the paper's.
 name: circle_parallel_robust
@@ -26,25 +30,25 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
-             leader_heading_filter_s: 1.04}
+             leader_heading_filter_s: 1.19, leader_accel_filter_s: 2.0}
 vessels:
   - name: leader
     role: leader
     initial: {x: -5.0, y: -25.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 4.89, k2: 2.36, T1: 0.1, T2: 0.0977, lambda1: 0.0001, lambda2: 13.3, lambda3: 2.09,
-            eta1: 0.537, eta2: 0.349, eps1: 0.010, eps2: 0.010, C: 2.44}
+    gains: {k1: 2.02, k2: 1.67, T1: 0.1, T2: 0.0694, lambda1: 0.0001, lambda2: 22.0, lambda3: 4.14,
+            eta1: 0.797, eta2: 0.0428, eps1: 0.010, eps2: 0.010, C: 2.6}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 150.0, dtau_r_max: 100.0}
   - name: follower_1
     role: follower
     offset: {L: 5.0, theta: pi/2}
     initial: {x: -6.0, y: -22.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 2.54, k2: 2.77, T1: 0.1, T2: 0.0977, lambda1: 0.0001, lambda2: 10.4, lambda3: 2.29,
-            eta1: 0.537, eta2: 0.349, eps1: 0.010, eps2: 0.010, C: 1.61}
+    gains: {k1: 2.33, k2: 1.45, T1: 0.1, T2: 0.0694, lambda1: 0.0001, lambda2: 8.98, lambda3: 1.99,
+            eta1: 0.797, eta2: 0.0428, eps1: 0.010, eps2: 0.010, C: 2.6}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 300.0, dtau_r_max: 200.0}
   - name: follower_2
     role: follower
     offset: {L: 5.0, theta: -pi/2}
     initial: {x: -6.0, y: -32.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
-    gains: {k1: 2.54, k2: 2.77, T1: 0.1, T2: 0.0977, lambda1: 0.0001, lambda2: 10.4, lambda3: 2.29,
-            eta1: 0.537, eta2: 0.349, eps1: 0.016, eps2: 0.016, C: 1.61}
+    gains: {k1: 2.33, k2: 1.45, T1: 0.1, T2: 0.0694, lambda1: 0.0001, lambda2: 8.98, lambda3: 1.99,
+            eta1: 0.797, eta2: 0.0428, eps1: 0.016, eps2: 0.016, C: 2.6}
     limits: {tau_u_max: 30.0, tau_r_max: 15.0, dtau_u_max: 150.0, dtau_r_max: 100.0}

@@ -9,6 +9,8 @@
 # best trial rounded:
 #   scripts/tune.sh scenarios/circle_parallel_robust_rtk.yaml --condition rtk \
 #       --space scenarios/spaces/robust_rtk_roles.yaml --runs 12 --trials 111 --final-runs 100
+# Then, set by hand from Monte Carlo probes, the EKF's sway disturbance as a slow random walk
+# (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1): a smoother sway estimate.
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
@@ -26,7 +28,8 @@ disturbance:
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
 controller: {observer_bandwidth: [10.0, 0.0471, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
-             estimator: ekf, leader_heading_filter_s: 0.776, sway_estimate_in_vdot: true}
+             estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
+             sway_estimate_in_vdot: true}
 vessels:
   - name: leader
     role: leader

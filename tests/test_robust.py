@@ -36,6 +36,39 @@ def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, 
         assert robust["vessels"][0]["gains"]["k1"] < rtk["vessels"][0]["gains"]["k1"]
 
 
+# docs/robust.md's targets without noise: (settled by [s], steady formation RMS [m])
+NO_NOISE_TARGETS = {"circle_parallel": (20.0, 0.02), "straight_triangle": (20.0, 0.01)}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_exact_state_files_meet_the_targets_without_noise(repo, case):
+    """Every vessel within the band by 20 s, the steady formation RMS at most 2 cm (circle) or
+    1 cm (line), and the yaw moment's total variation at most the paper configuration's: the
+    single run of levers.sh's table."""
+    from usv_formation.core.runner import run_headless
+    from usv_formation.scenario import parse_scenario
+
+    def run(suffix):
+        data = read_scenario_data(repo / "scenarios" / f"{case}{suffix}.yaml")
+        vs = run_headless(parse_scenario(levers.without_sensors(data), case)).metrics["vessels"].values()
+        return (max(v["formation_settling_time_s"] for v in vs), max(v["formation_steady_rms_error_m"] for v in vs),
+                sum(v["tau_r_total_variation"] for v in vs))
+    settle, rms, tv = run("_robust")
+    paper_tv = run("")[2]
+    settle_max, rms_max = NO_NOISE_TARGETS[case]
+    assert settle <= settle_max and rms <= rms_max and tv <= paper_tv, (settle, rms, tv / paper_tv)
+
+
+@pytest.mark.unit
+def test_case_1s_rtk_levers_include_the_ekfs_slow_sway_disturbance(repo):
+    rtk, paper = (read_scenario_data(repo / "scenarios" / f"circle_parallel{s}.yaml") for s in ("_robust_rtk", ""))
+    rows = levers.levers(rtk, paper)
+    back = rows["the EKF's slow sway disturbance (estimator_disturbance_rate)"]
+    d = json.loads(json.dumps(rtk))
+    back(d)
+    assert list(d["controller"]["estimator_disturbance_rate"]) == [3.0, 1.0, 3.0]      # the estimator's default
+
+
 def test_the_lever_table_has_a_row_per_lever(tmp_path):
     assert levers.main(["--runs", "2", "--cases", "straight_triangle", "--workers", "1", "--out", str(tmp_path)]) == 0
     table = json.loads((tmp_path / "levers.json").read_text())["table"]["straight_triangle"]

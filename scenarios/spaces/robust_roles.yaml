@@ -1,7 +1,8 @@
 # Case 1's robust configuration on the exact state, with the leader's gains on their own
 # (docs/robust.md):
 #   scripts/tune.sh scenarios/circle_parallel_robust.yaml --objective effort \
-#       --space scenarios/spaces/robust_roles.yaml --runs 12 --trials N
+#       --effort-of scenarios/circle_parallel.yaml --space scenarios/spaces/robust_roles.yaml \
+#       --runs 12 --trials N
 # The study's first trial is the file as given.  Every vessel's position-loop gains (eq. 18),
 # sway/yaw surface (eq. 25, 33), switching gains, p filter (eq. 29) and smoothing constant C;
 # the leader's own k1, k2, lambda2, lambda3 and C (they override the followers' on the

@@ -48,7 +48,8 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "leader_heading_filter_s": "the formation frame from a filtered leader heading",
                "leader_accel_filter_s": "the leader's acceleration through a filter",
                "leader_velocity_filter_s": "the leader's velocity through a complementary filter",
-               "observer_bandwidth": "the observer's bandwidths"}
+               "observer_bandwidth": "the observer's bandwidths",
+               "estimator_disturbance_rate": "the EKF's slow sway disturbance"}
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)
