@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Search the controller's gains and options on Monte Carlo batches (Optuna; docs/robust.md):
-#   scripts/tune.sh SCENARIO.yaml --trials N [--runs M] [--objective robust|rms|settling|effort|followers]
+#   scripts/tune.sh SCENARIO.yaml --trials N [--runs M] [--objective robust|rms|settling|targets|effort|followers]
 #                   [--space SPACE.yaml] [--out DIR] [--storage URL] [--cluster ADDRESS]
 #                   [--final-runs K] [--seed S] [--workers W]
 # Resumable: the same command goes on from DIR/study.journal.  --help says what each option does.

@@ -198,6 +198,22 @@ def test_the_effort_objective_counts_the_yaw_moment_against_a_reference(short, t
     assert "--effort-of: only with --objective effort" in capsys.readouterr().err
 
 
+@pytest.mark.unit
+def test_the_targets_objective_adds_the_median_to_robust():
+    """--objective targets: robust plus the steady RMS median over 5 cm (a diverged run counts
+    as 1 km in the percentiles)."""
+    def run(rms, settle):
+        v = {"formation_steady_rms_error_m": rms, "formation_settling_time_s": settle, "tau_r_total_variation": 1.0}
+        return {"formation": {"steady_rms_error_m": rms, "settling_time_s": settle},
+                "vessels": {"leader": v, "follower_1": v}}
+    metrics = [run(0.04, 20.0), run(0.06, 25.0), run(float("nan"), None)]
+    p = tune._score_parts(metrics, 0.2, 200.0)
+    assert p["rms_median_m"] == pytest.approx(0.06) and p["converged_share"] == pytest.approx(2 / 3)
+    robust = 10 / 3 + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0
+    assert tune.OBJECTIVES["robust"](p) == pytest.approx(robust)
+    assert tune.OBJECTIVES["targets"](p) == pytest.approx(robust + 0.06 / 0.05)
+
+
 def test_the_followers_objective_scores_the_formations_shape(short, tmp_path):
     """--objective followers (the standalone target): the followers alone, the leader left out."""
     out = tmp_path / "f"

@@ -92,6 +92,7 @@ def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
     tv = np.array([sum(v["tau_r_total_variation"] for v in m["vessels"].values()) for m in metrics], float)
     split = split_summary(metrics, band)
     return {"converged_share": float(ok.mean()),
+            "rms_median_m": float(np.median(np.where(np.isfinite(rms), rms, 1e3))),
             "rms_p90_m": float(np.percentile(np.where(np.isfinite(rms), rms, 1e3), 90)),
             "settling_p90_s": float(np.percentile(np.where(ok, settle, duration), 90)),
             "tau_r_tv_median": float(np.median(np.where(np.isfinite(tv), tv, 1e9))),
@@ -104,6 +105,12 @@ def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
 # run that does not converge costs 10 / M
 def _robust(p: dict) -> float:
     return 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10 + p["settling_p90_s"] / 30.0
+
+
+def _rtk_targets(p: dict) -> float:
+    """robust, and the steady RMS median over the rtk target's 5 cm: every figure of the rtk
+    targets of docs/robust.md (converged share, median, p90, settling p90) in one score."""
+    return _robust(p) + p["rms_median_m"] / 0.05
 
 
 def _effort(p: dict) -> float:
@@ -125,6 +132,7 @@ OBJECTIVES = {
     "robust": _robust,
     "rms": lambda p: 10 * (1 - p["converged_share"]) + p["rms_p90_m"] / 0.10,
     "settling": lambda p: 10 * (1 - p["converged_share"]) + p["settling_p90_s"] / 30.0,
+    "targets": _rtk_targets,
     "effort": _effort,
     "followers": _followers,
 }
