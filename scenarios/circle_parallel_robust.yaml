@@ -11,8 +11,9 @@
 #       --runs 12 --trials 60 --final-runs 100
 # the best trial (43) rounded, and every vessel's C then raised to 2.6 by hand (from 2.41 and
 # the leader's 1.77): the tuner scores the variation's median over Monte Carlo runs, the target
-# is the one run without noise, where the trial was 0.2 % above the paper's.  The acceleration
-# filter then switched on (docs/robust.md: less yaw-moment variation, the same errors).
+# is the one run without noise (levers.sh's column), where the trial was just above the paper's.
+# The acceleration filter then switched on (docs/robust.md: less yaw-moment variation, the
+# same errors).
 # With RTK sensing see circle_parallel_robust_rtk.yaml.  scripts/levers.sh measures each change
 # against the paper's.
 name: circle_parallel_robust

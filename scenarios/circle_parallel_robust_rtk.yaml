@@ -10,7 +10,7 @@
 #   scripts/tune.sh scenarios/circle_parallel_robust_rtk.yaml --condition rtk \
 #       --space scenarios/spaces/robust_rtk_roles.yaml --runs 12 --trials 111 --final-runs 100
 # Then, set by hand from Monte Carlo probes, the EKF's sway disturbance as a slow random walk
-# (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1): a smoother sway estimate.
+# (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1; its row in docs/robust.md).
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]

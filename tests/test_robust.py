@@ -45,14 +45,9 @@ def test_the_exact_state_files_meet_the_targets_without_noise(repo, case):
     """Every vessel within the band by 20 s, the steady formation RMS at most 2 cm (circle) or
     1 cm (line), and the yaw moment's total variation at most the paper configuration's: the
     single run of levers.sh's table."""
-    from usv_formation.core.runner import run_headless
-    from usv_formation.scenario import parse_scenario
-
     def run(suffix):
-        data = read_scenario_data(repo / "scenarios" / f"{case}{suffix}.yaml")
-        vs = run_headless(parse_scenario(levers.without_sensors(data), case)).metrics["vessels"].values()
-        return (max(v["formation_settling_time_s"] for v in vs), max(v["formation_steady_rms_error_m"] for v in vs),
-                sum(v["tau_r_total_variation"] for v in vs))
+        r = levers.no_noise_run(read_scenario_data(repo / "scenarios" / f"{case}{suffix}.yaml"), case)
+        return r["settle_max_s"], r["rms_max_m"], r["tau_r_tv"]
     settle, rms, tv = run("_robust")
     paper_tv = run("")[2]
     settle_max, rms_max = NO_NOISE_TARGETS[case]

@@ -89,17 +89,22 @@ def without_sensors(data: dict) -> dict:
     return out
 
 
+def no_noise_run(data: dict, source: str) -> dict:
+    """The table's single run, without noise whatever sensors the file has: the slowest
+    vessel's formation settling time (None: one never settled), the largest steady formation
+    RMS and the sum of the vessels' yaw-moment total variations."""
+    vs = run_headless(parse_scenario(without_sensors(data), source)).metrics["vessels"].values()
+    settle = [v["formation_settling_time_s"] for v in vs]
+    return {"settle_max_s": None if None in settle else max(settle),
+            "rms_max_m": max(v["formation_steady_rms_error_m"] for v in vs),
+            "tau_r_tv": sum(v["tau_r_total_variation"] for v in vs)}
+
+
 def score(data: dict, source: str, runs: int, condition: str, workers: int, band: float | None = None) -> dict:
     if band is not None:
         data = dict(data, band_m=band)
     s = parse_scenario(data, source)
-    # the single run is without noise, whatever sensors the file has (the MC runs take the condition's)
-    m = run_headless(parse_scenario(without_sensors(data), source)).metrics
-    vs = m["vessels"].values()
-    settle = [v["formation_settling_time_s"] for v in vs]
-    row = {"settle_max_s": None if None in settle else max(settle),
-           "rms_max_m": max(v["formation_steady_rms_error_m"] for v in vs),
-           "tau_r_tv": sum(v["tau_r_total_variation"] for v in vs)}
+    row = no_noise_run(data, source)
     results, _ = run_seeds(merged(data, CONDITIONS[condition]), source, list(range(runs)), None, workers)
     row.update({f"mc_{k}": v for k, v in mc_summary(results, s.band_m).items()})
     if condition in STANDALONE:

@@ -91,9 +91,10 @@ def _score_parts(metrics: list[dict], band: float, duration: float) -> dict:
     ok = np.isfinite(rms) & (rms < band)
     tv = np.array([sum(v["tau_r_total_variation"] for v in m["vessels"].values()) for m in metrics], float)
     split = split_summary(metrics, band)
+    rms_far = np.where(np.isfinite(rms), rms, 1e3)          # a diverged run: 1 km off
     return {"converged_share": float(ok.mean()),
-            "rms_median_m": float(np.median(np.where(np.isfinite(rms), rms, 1e3))),
-            "rms_p90_m": float(np.percentile(np.where(np.isfinite(rms), rms, 1e3), 90)),
+            "rms_median_m": float(np.median(rms_far)),
+            "rms_p90_m": float(np.percentile(rms_far, 90)),
             "settling_p90_s": float(np.percentile(np.where(ok, settle, duration), 90)),
             "tau_r_tv_median": float(np.median(np.where(np.isfinite(tv), tv, 1e9))),
             "followers_held_share": split["followers_held_after_60s"],
