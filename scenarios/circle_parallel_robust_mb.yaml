@@ -23,7 +23,7 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: {preset: standalone, gnss: {moving_base: true}}
-controller: {observer_bandwidth: [10.0, 0.0471, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
+controller: {observer_bandwidth: [10.0, 0.15, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], estimator_gnss_std: 0.9,
              leader_heading_filter_s: 0.776, sway_estimate_in_vdot: true}
 vessels:

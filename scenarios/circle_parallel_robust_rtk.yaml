@@ -1,8 +1,8 @@
 # Paper case 1 (circle_parallel.yaml: its path, vessels, limits and disturbance) on RTK sensing
 # through the EKF, with the robust configuration of the same law tuned for it (docs/robust.md):
 # the observer's sway estimate in v'_f through a slow sway channel of the observer
-# (observer_bandwidth[1] = 0.047 1/s: a current or wind turning with the vessel is slow, the
-# sensors' noise is not), the leader with gains of its own (a guidance constant C of 206
+# (observer_bandwidth[1]: a current or wind turning with the vessel is slow, the sensors'
+# noise is not), the leader with gains of its own (a guidance constant C of 206
 # against the followers' 29), and the followers' formation frame from the leader's heading
 # through a 0.78 s tracking filter (formation.py).  Tuned from this file as it was at commit
 # b0b1993 with those two options set (observer_bandwidth[1] = 0.1), 111 trials x 12 runs, the
@@ -10,7 +10,8 @@
 #   scripts/tune.sh scenarios/circle_parallel_robust_rtk.yaml --condition rtk \
 #       --space scenarios/spaces/robust_rtk_roles.yaml --runs 12 --trials 111 --final-runs 100
 # Then, set by hand from Monte Carlo probes, the EKF's sway disturbance as a slow random walk
-# (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1; its row in docs/robust.md).
+# (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1; its row in docs/robust.md), and
+# with it the observer's sway channel at 0.15 1/s instead of the tuner's 0.047 (docs/robust.md).
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
@@ -27,7 +28,7 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
-controller: {observer_bandwidth: [10.0, 0.0471, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
+controller: {observer_bandwidth: [10.0, 0.15, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
              sway_estimate_in_vdot: true}
 vessels:

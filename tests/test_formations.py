@@ -25,9 +25,19 @@ def test_the_table_has_a_row_per_path_shape_and_size(tmp_path):
     assert all(v.gains["C"] == pytest.approx(robust["vessels"][1]["gains"]["C"]) for v in wide.followers)
 
 
+def test_with_sets_a_controller_option_on_both_paths(tmp_path):
+    out = tmp_path / "f"
+    assert formations.main(["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "circle", "wide",
+                            "--duration", "4", "--condition", "plant_error", "--workers", "1",
+                            "--with", "lvtd_rr=21.5", "--out", str(out)]) == 0
+    for name in ("circle_line2", "wide_line2"):
+        assert load_scenario(out / "scenarios" / f"{name}.yaml").controller["lvtd_rr"] == 21.5
+
+
 @pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),
                                           (["--followers", "0"], "--followers must be in 1..500"),
-                                          (["--duration", "-1", "--followers", "1", "--paths", "circle"], "duration")])
+                                          (["--duration", "-1", "--followers", "1", "--paths", "circle"], "duration"),
+                                          (["--with", "nonsense=1"], "controller.nonsense: unknown key")])
 def test_bad_input_is_one_line(tmp_path, capsys, args, expect):
     assert formations.main(args + ["--out", str(tmp_path / "f"), "--workers", "1"]) == 2
     err = capsys.readouterr().err

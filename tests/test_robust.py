@@ -90,6 +90,22 @@ def test_shipped_only_in_another_condition_and_band(tmp_path, capsys):
     assert "--band must be in [0.01, 100] m" in capsys.readouterr().err
 
 
+def test_a_with_row_sets_one_controller_key_and_a_bad_one_exits_2(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert levers.main(["--runs", "1", "--cases", "straight_triangle", "--workers", "1", "--shipped-only",
+                        "--with", "lvtd_rr=20", "--out", str(out)]) == 0
+    table = json.loads((out / "levers.json").read_text())["table"]["straight_triangle"]
+    row = "with the LVTD's rate (lvtd_rr: 20), tried, not kept"
+    assert list(table) == ["robust, as shipped", row, "the paper's configuration"]
+    assert table[row]["tau_r_tv"] != table["robust, as shipped"]["tau_r_tv"]      # the row runs the changed file
+    capsys.readouterr()
+    for bad, says in (("lvtd_rr", "--with must be KEY=VALUE"), ("lvtd_rr=-1", "controller.lvtd_rr: must be > 0"),
+                      ("nonsense=1", "controller.nonsense: unknown key"), ("lvtd_rr=[1", "the value is not YAML")):
+        assert levers.main(["--cases", "straight_triangle", "--with", bad, "--out", str(tmp_path / "bad")]) == 2
+        assert says in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()                # nothing ran, nothing written
+
+
 @pytest.mark.unit
 def test_the_heading_filter_passes_a_steady_turn_and_smooths_jitter():
     """A leader turning at 0.05 rad/s (case 1's rate) through +-pi, its heading with 0.01 rad

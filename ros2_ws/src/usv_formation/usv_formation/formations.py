@@ -1,6 +1,7 @@
 """`scripts/formations.sh [--runs N] [--condition C] [--followers 5 10 20] [--shapes v line]
-[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--workers W]
-[--out DIR]`: the robust configuration on larger formations (docs/robust.md's targets).
+[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--with KEY=VALUE]
+[--workers W] [--out DIR]`: the robust configuration on larger formations (docs/robust.md's
+targets; `--with`: one of its controller options set otherwise).
 
 For each path, shape and size it generates the formation (generate.py: one leader, N
 followers in a V or line abreast, `--spacing` between neighbouring slots) from a robust
@@ -34,7 +35,7 @@ from usv_sim.core.scenario import Scenario, VesselSpec
 from .cli import caller_path, out_folder
 from .core.formation import make_path
 from .generate import generate
-from .levers import ROBUST_SUFFIXES, fmt, mc_summary
+from .levers import ROBUST_SUFFIXES, fmt, mc_summary, parse_with, with_controller
 from .montecarlo import CONDITIONS, merged, run_seeds
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
@@ -111,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="each run's duration [s] (default: the path's)")
     ap.add_argument("--robust", choices=ROBUST_SUFFIXES, default="_robust_rtk",
                     help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
+    ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
+                    help="the robust file with controller.KEY set to VALUE (YAML); repeatable")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/formations")
     args = ap.parse_args(argv)
@@ -120,13 +123,21 @@ def main(argv: list[str] | None = None) -> int:
     if not all(1 <= n <= 500 for n in args.followers) or not 0.5 <= args.spacing <= 1e4:
         print("error: --followers must be in 1..500 and --spacing in [0.5, 10000] m", file=sys.stderr)
         return 2
+    source = robust_file(args.robust)
+    tried = parse_with(args.tried, [source])
+    if tried is None:
+        return 2
     out = out_folder(caller_path(args.out))
     if out is None:
         return 2
     (out / "scenarios").mkdir(exist_ok=True)
-    source = robust_file(args.robust)
     robust = read_scenario_data(source)
     bases = {"circle": source}
+    for key, value in tried:
+        robust = with_controller(robust, key, value)
+    if tried:                                      # the circle's base: the file with them
+        bases["circle"] = out / "scenarios" / f"{source.stem}_with.yaml"
+        bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
     if "wide" in args.paths:
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
         bases["wide"].write_text(yaml.safe_dump(robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml")),

@@ -1,4 +1,4 @@
-"""`scripts/levers.sh [--runs N] [--condition C] [--robust _robust|_robust_rtk] [--cases ...] [--out DIR]`: what each
+"""`scripts/levers.sh [--runs N] [--condition C] [--robust _robust|_robust_rtk|_robust_mb] [--cases ...] [--with KEY=VALUE] [--out DIR]`: what each
 lever of the robust configuration does (docs/robust.md's table).
 
 For each robust scenario (scenarios/<case>_robust.yaml, or `--robust _robust_rtk`: the ones
@@ -12,7 +12,8 @@ shipped and, one row per lever, the same with that lever set back to the paper's
     EKF; moving_base: standalone receivers, the followers' on a moving-base RTK to the
     leader's; sea: rtk in a moderate sea): the converged share, the steady formation RMS
     median and 90th percentile, and the 90th and 99th percentiles of the settling time
-    (`--band`: of another band than the scenario's; `--shipped-only`: no lever rows).
+    (`--band`: of another band than the scenario's; `--shipped-only`: no lever rows;
+    `--with KEY=VALUE`: one more row, controller.KEY set to VALUE).
 With standalone receivers (standalone, moving_base) a second table splits the formation:
 the followers alone (the formation's shape: converged share, the share of runs in which
 every follower is within the band from 60 s on, steady RMS median and p90, settling p99)
@@ -29,11 +30,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from .cli import caller_path, out_folder
 from .core.runner import run_headless
 from .montecarlo import CONDITIONS, merged, run_seeds
-from .scenario import parse_scenario, read_scenario_data
+from .scenario import ScenarioError, parse_scenario, read_scenario_data
 from .sensing import sensed_errors
 
 CASES = ("circle_parallel", "straight_triangle")
@@ -80,6 +82,37 @@ def _differs(robust: dict, paper: dict, back) -> bool:
     d = json.loads(json.dumps(robust))
     back(d)
     return json.dumps(d) != json.dumps(robust)
+
+
+def with_controller(data: dict, key: str, value) -> dict:
+    """A copy of scenario data with controller.`key` set to `value` (a --with option)."""
+    d = json.loads(json.dumps(data))
+    d.setdefault("controller", {})[key] = value
+    return d
+
+
+def parse_with(texts: list[str], files: list[Path]) -> list | None:
+    """--with KEY=VALUE arguments -> [(key, value)], each checked on each scenario file; a bad
+    one prints its error and gives None, before any run."""
+    tried = []
+    for text in texts:
+        key, sep, value = text.partition("=")
+        if not sep or not key.strip():
+            print(f"error: --with must be KEY=VALUE (a controller key), got {text!r}", file=sys.stderr)
+            return None
+        try:
+            tried.append((key.strip(), yaml.safe_load(value)))
+        except yaml.YAMLError as e:
+            print(f"error: --with {key.strip()}: the value is not YAML ({e.problem})", file=sys.stderr)
+            return None
+    for f in files:
+        for key, value in tried:
+            try:
+                parse_scenario(with_controller(read_scenario_data(f), key, value), f"--with {key}")
+            except ScenarioError as e:
+                print(f"error: {e}", file=sys.stderr)
+                return None
+    return tried
 
 
 def without_sensors(data: dict) -> dict:
@@ -170,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
                          "<case>_robust_rtk.yaml (tuned on RTK sensing) or <case>_robust_mb.yaml (standalone "
                          "receivers on a moving-base RTK)")
     ap.add_argument("--shipped-only", action="store_true", help="only the robust file as shipped and the paper's")
+    ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
+                    help="one more row: the robust file with controller.KEY set to VALUE (YAML, e.g. "
+                         "'observer_bandwidth=[10, 0.047, 10]'), tried, not kept; repeatable")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/levers")
     args = ap.parse_args(argv)
@@ -179,10 +215,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.band is not None and not 0.01 <= args.band <= 100.0:
         print(f"error: --band must be in [0.01, 100] m, got {args.band:g}", file=sys.stderr)
         return 2
+    root = Path(__file__).resolve().parents[4] / "scenarios"
+    tried = parse_with(args.tried, [root / f"{case}{args.robust}.yaml" for case in args.cases])
+    if tried is None:
+        return 2
     out = out_folder(caller_path(args.out))
     if out is None:
         return 2
-    root = Path(__file__).resolve().parents[4] / "scenarios"
     table, lines = {}, []
     head = ("| case | configuration | settles by [s] | steady RMS [m] | TV(tau_r) / paper's | "
             f"MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] | MC settle p99 [s] |")
@@ -196,11 +235,11 @@ def main(argv: list[str] | None = None) -> int:
             d = json.loads(json.dumps(robust))
             back(d)
             rows[f"without {name}"] = d
-        for key, value in ({} if args.shipped_only else TRIED).items():
-            if not robust.get("controller", {}).get(key):        # an option the file leaves off
-                d = json.loads(json.dumps(robust))
-                d["controller"][key] = value
-                rows[f"with {LEVER_NAMES.get(key, key)} ({key}: {json.dumps(value)}), tried, not kept"] = d
+        off = [(k, v) for k, v in ({} if args.shipped_only else TRIED).items()
+               if not robust.get("controller", {}).get(k)]                # options the file leaves off
+        for key, value in off + tried:
+            rows[f"with {LEVER_NAMES.get(key, key)} ({key}: {json.dumps(value)}), tried, not kept"] = \
+                with_controller(robust, key, value)
         rows["the paper's configuration"] = paper
         for label, data in rows.items():
             r = score(data, f"{case}: {label}", args.runs, args.condition, args.workers, args.band)
