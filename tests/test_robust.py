@@ -79,26 +79,21 @@ def test_the_lever_table_has_a_row_per_lever(tmp_path):
 def test_shipped_only_in_another_condition_and_band(tmp_path, capsys):
     out = tmp_path / "o"
     assert levers.main(["--runs", "1", "--cases", "straight_triangle", "--workers", "1", "--condition", "standalone",
-                        "--band", "1.0", "--shipped-only", "--out", str(out)]) == 0
+                        "--band", "1.0", "--shipped-only", "--with", "lvtd_rr=20", "--out", str(out)]) == 0
     rep = json.loads((out / "levers.json").read_text())
     assert rep["condition"] == "standalone" and rep["band_m"] == 1.0
-    assert list(rep["table"]["straight_triangle"]) == ["robust, as shipped", "the paper's configuration"]
-    row = rep["table"]["straight_triangle"]["robust, as shipped"]
+    table = rep["table"]["straight_triangle"]
+    tried = "with the LVTD's rate (lvtd_rr: 20), tried, not kept"           # the --with row
+    assert list(table) == ["robust, as shipped", tried, "the paper's configuration"]
+    assert table[tried]["tau_r_tv"] != table["robust, as shipped"]["tau_r_tv"]      # it runs the changed file
+    row = table["robust, as shipped"]
     assert 0.0 <= row["followers_converged"] <= 1.0 and row["leader_gnss_rms_m"] > 0.1   # a standalone receiver's
     assert "followers converged" in capsys.readouterr().out
     assert levers.main(["--band", "0", "--out", str(out)]) == 2
     assert "--band must be in [0.01, 100] m" in capsys.readouterr().err
 
 
-def test_a_with_row_sets_one_controller_key_and_a_bad_one_exits_2(tmp_path, capsys):
-    out = tmp_path / "o"
-    assert levers.main(["--runs", "1", "--cases", "straight_triangle", "--workers", "1", "--shipped-only",
-                        "--with", "lvtd_rr=20", "--out", str(out)]) == 0
-    table = json.loads((out / "levers.json").read_text())["table"]["straight_triangle"]
-    row = "with the LVTD's rate (lvtd_rr: 20), tried, not kept"
-    assert list(table) == ["robust, as shipped", row, "the paper's configuration"]
-    assert table[row]["tau_r_tv"] != table["robust, as shipped"]["tau_r_tv"]      # the row runs the changed file
-    capsys.readouterr()
+def test_a_bad_with_exits_2_before_any_run(tmp_path, capsys):
     for bad, says in (("lvtd_rr", "--with must be KEY=VALUE"), ("lvtd_rr=-1", "controller.lvtd_rr: must be > 0"),
                       ("nonsense=1", "controller.nonsense: unknown key"), ("lvtd_rr=[1", "the value is not YAML")):
         assert levers.main(["--cases", "straight_triangle", "--with", bad, "--out", str(tmp_path / "bad")]) == 2
