@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # What each lever of the robust configuration does (docs/robust.md's table):
-#   scripts/levers.sh [--runs N] [--condition plant_error|rtk|standalone|moving_base|sea] [--robust _robust_rtk|_robust_mb]
+#   scripts/levers.sh [--runs N] [--condition plant_error|rtk|standalone|moving_base|sea] [--robust _robust|_robust_rtk|_robust_mb]
 #                     [--cases circle_parallel straight_triangle] [--band M] [--shipped-only] [--with KEY=VALUE]
 #                     [--workers W] [--out DIR]
 set -euo pipefail

@@ -1,5 +1,5 @@
-"""`scripts/levers.sh [--runs N] [--condition C] [--robust _robust|_robust_rtk|_robust_mb] [--cases ...] [--with KEY=VALUE] [--out DIR]`: what each
-lever of the robust configuration does (docs/robust.md's table).
+"""`scripts/levers.sh [--runs N] [--condition C] [--robust SUFFIX] [--cases ...] [--with KEY=VALUE] [--out DIR]`:
+what each lever of the robust configuration does (docs/robust.md's table).
 
 For each robust scenario (scenarios/<case>_robust.yaml, or `--robust _robust_rtk`: the ones
 tuned on RTK sensing) it scores the configuration as
@@ -97,13 +97,14 @@ def parse_with(texts: list[str], files: list[Path]) -> list | None:
     tried = []
     for text in texts:
         key, sep, value = text.partition("=")
-        if not sep or not key.strip():
+        key = key.strip()
+        if not sep or not key:
             print(f"error: --with must be KEY=VALUE (a controller key), got {text!r}", file=sys.stderr)
             return None
         try:
-            tried.append((key.strip(), yaml.safe_load(value)))
+            tried.append((key, yaml.safe_load(value)))
         except yaml.YAMLError as e:
-            print(f"error: --with {key.strip()}: the value is not YAML ({e.problem})", file=sys.stderr)
+            print(f"error: --with {key}: the value is not YAML ({e.problem})", file=sys.stderr)
             return None
     for f in files:
         for key, value in tried:
