@@ -1,7 +1,9 @@
 # Paper case 1 (circle_parallel.yaml) on standalone receivers, the followers' on a moving-base
 # RTK to the leader's (docs/sensing.md), through the EKF: circle_parallel_robust_rtk.yaml with
 # the leader's position gains k1, k2 down to 1.0, and every EKF assuming
-# 0.9 m of noise in a fix (estimator_gnss_std; the fixes' is 0.3 m).
+# 0.9 m of noise in a fix (estimator_gnss_std; the fixes' is 0.3 m), and without the RTK file's
+# leader integral of its path error: the leader's estimate follows its own receiver's wander,
+# and integrating that chases it (docs/robust.md).
 # Every fix carries the leader's wandering receiver error, so the leader steers along its
 # path only as well as its receiver knows it; a leader that chases that wander quickly
 # makes manoeuvres its followers must copy, and estimates that follow each fix make the

@@ -12,6 +12,8 @@
 # Then, set by hand from Monte Carlo probes, the EKF's sway disturbance as a slow random walk
 # (estimator_disturbance_rate[1] = 0.1 N/sqrt(s) instead of 1; its row in docs/robust.md), and
 # with it the observer's sway channel at 0.15 1/s instead of the tuner's 0.047 (docs/robust.md).
+# Then the leader's integral of its path error (leader_position_integral: 0.03 1/s^2, within
+# 0.3 m of its path): a current on the circle leaves the leader no steady offset (docs/robust.md).
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
@@ -30,7 +32,8 @@ model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22
 sensors: rtk
 controller: {observer_bandwidth: [10.0, 0.15, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
-             sway_estimate_in_vdot: true}
+             sway_estimate_in_vdot: true,
+             leader_position_integral: 0.03}
 vessels:
   - name: leader
     role: leader

@@ -174,3 +174,28 @@ def test_integrals_hold_while_saturated_only_with_anti_windup(anti_windup):
         assert ints[-1] == ints[0] == 0.0
     else:
         assert abs(ints[-1]) > 0.01
+
+
+def _line_run(cfg, steps=6000):
+    """On a line at 1 m/s from 5 m off, a steady push the observer's slow surge channel hardly
+    follows: the position errors' integrals and |(x_e, y_e)| of every step."""
+    ctrl = DSSMCController(Gains(C=100.0), ActuatorLimits(30.0, 20.0, 150.0, 100.0), P, cfg, 0.01)
+    x = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0])
+    ints, err = [], []
+    for k in range(steps):
+        t = k * 0.01
+        tau = ctrl.step(tuple(x), Reference(t, 0.0, 1.0, 0.0, 0.0, 0.0))
+        ints.append((ctrl.int_xe, ctrl.int_ye))
+        err.append(math.hypot(ctrl.terms["xe"], ctrl.terms["ye"]))
+        x = rk4_step(dynamics, t, x, 0.01, np.array(tau), np.array([-1.0, 0.0, 0.0]), P)
+    return np.array(ints), np.array(err)
+
+
+def test_the_position_integral_removes_a_steady_offset_and_winds_nothing_up_far_off():
+    slow = dict(observer_bandwidth=(0.005, 10.0, 10.0))
+    _, plain = _line_run(ControllerConfig(**slow))
+    ints, integ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0))
+    far = integ > 2.0
+    assert far[0] and np.all(ints[:np.argmin(far)] == 0.0)     # nothing integrated until within 2 m
+    assert plain[-500:].mean() > 0.5                             # the plain law keeps an offset ...
+    assert integ[-500:].mean() < 0.3 * plain[-500:].mean()      # ... which the integral removes

@@ -20,7 +20,7 @@ from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.disturbance import AxisDisturbance, DisturbanceSpec, FleetDisturbance, Sinusoid
 from usv_sim.core.model import VesselParams, dynamics, rk4_step
 from usv_sim.core.plant import DivergenceError, FleetPlant, MeasurementNoise
-from usv_formation.scenario import load_scenario
+from usv_formation.scenario import load_scenario, parse_scenario, read_scenario_data
 from usv_sim.core.world import build_plant
 
 P = VesselParams()
@@ -85,10 +85,12 @@ def test_plant_divergence_names_the_same_vessel_quantity_and_step():
 
 
 CONFIGS = [ControllerConfig(), ControllerConfig(use_lvtd=False), ControllerConfig(anti_windup=True),
-           ControllerConfig(sway_estimate_in_vdot=True, alpha_u_min=0.5, observer_bandwidth=(3.0, 5.0, 20.0))]
+           ControllerConfig(sway_estimate_in_vdot=True, alpha_u_min=0.5, observer_bandwidth=(3.0, 5.0, 20.0)),
+           ControllerConfig(position_integral=0.2, position_integral_zone=1.0)]
 
 
-@pytest.mark.parametrize("cfg", CONFIGS, ids=["default", "no-lvtd", "anti-windup", "sway-estimate"])
+@pytest.mark.parametrize("cfg", CONFIGS, ids=["default", "no-lvtd", "anti-windup", "sway-estimate",
+                                              "position-integral"])
 def test_controller_step_equals_python_bit_for_bit(cfg):
     """Closed loop on a line with a disturbance, saturating at first: commands and every term equal."""
     gains = Gains(T1=1e-5, T2=1e-5, lambda3=0.55)
@@ -113,10 +115,16 @@ def test_controller_step_equals_python_bit_for_bit(cfg):
     assert tracked < 2.0         # from 6 m: the loop did track (not two idle runs compared)
 
 
-@pytest.mark.parametrize("name", ["circle_parallel", "straight_triangle", "straight_triangle_noise"])
+@pytest.mark.parametrize("name", ["circle_parallel", "straight_triangle", "straight_triangle_noise",
+                                  "circle_parallel+leader_position_integral"])
 @pytest.mark.parametrize("lvtd", [True, False])
 def test_headless_run_equals_python_reference(name, lvtd, monkeypatch, repo):
-    scenario = load_scenario(repo / "scenarios" / f"{name}.yaml")
+    """(`+KEY`: with that controller option on: its state and branches in both.)"""
+    name, _, option = name.partition("+")
+    data = read_scenario_data(repo / "scenarios" / f"{name}.yaml")
+    if option:
+        data["controller"] = {**data.get("controller", {}), option: 0.05, "position_integral_zone": 2.0}
+    scenario = parse_scenario(data, name)
     monkeypatch.setenv("USV_NATIVE", "on")
     assert build_plant(scenario).backend == "c"
     assert isinstance(make_controller(scenario, scenario.leader), NativeDSSMCController)

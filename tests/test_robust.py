@@ -7,6 +7,8 @@ import pytest
 from usv_formation import levers
 from usv_formation.scenario import load_scenario, read_scenario_data
 
+from refusals import assert_refused
+
 CASES = ("circle_parallel", "straight_triangle")
 
 
@@ -29,9 +31,12 @@ def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, 
     preset = {"_robust": "ideal", "_robust_rtk": "rtk", "_robust_mb": "standalone"}[suffix]
     assert sc.sensors.preset == preset and (sc.controller["estimator"] == "ekf") == (preset != "ideal")
     assert sc.sensors.gnss.moving_base == (suffix == "_robust_mb")
-    if suffix == "_robust_mb":      # the RTK file's configuration, its leader softer
+    if suffix == "_robust_mb":      # the RTK file's configuration, its leader softer and not integrating
         rtk = read_scenario_data(repo / "scenarios" / f"{case}_robust_rtk.yaml")
-        assert {k: v for k, v in robust["controller"].items() if k != "estimator_gnss_std"} == rtk["controller"]
+        mine = ("estimator_gnss_std", "leader_position_integral")
+        assert {k: v for k, v in robust["controller"].items() if k not in mine} == \
+            {k: v for k, v in rtk["controller"].items() if k not in mine}
+        assert sc.controller["leader_position_integral"] == 0.0
         assert sc.band_m == 1.0 and sc.controller["estimator_gnss_std"] > sc.sensors.gnss.noise_std
         assert robust["vessels"][0]["gains"]["k1"] < rtk["vessels"][0]["gains"]["k1"]
 
@@ -131,6 +136,19 @@ def test_the_heading_filter_is_off_by_default(circle_path):
     sc = load_scenario(circle_path)
     assert sc.controller["leader_heading_filter_s"] == 0.0
     assert all(f.heading_filter is None for f in Formation(sc).followers)
+
+
+@pytest.mark.unit
+def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_path, repo, tmp_path):
+    from usv_formation.core.formation import Formation
+    assert Formation(load_scenario(circle_path)).leader.controller.cfg.position_integral == 0.0
+    f = Formation(load_scenario(repo / "scenarios" / "circle_parallel_robust_rtk.yaml"))
+    assert f.leader.controller.cfg.position_integral > 0.0
+    assert all(c.controller.cfg.position_integral == 0.0 for c in f.followers)
+    assert_refused(tmp_path, circle_path, "controller: {leader_position_integral: -0.1}",
+                   "controller.leader_position_integral", ">= 0")
+    assert_refused(tmp_path, circle_path, "controller: {position_integral_zone: 0}",
+                   "controller.position_integral_zone", "> 0")
 
 
 @pytest.mark.unit

@@ -64,6 +64,11 @@ class ControllerSections:
             "anti_windup": rc.boolean("anti_windup", d.anti_windup),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
+            # dssmc.py: the leader's path error integrated in eq. (18) [1/s^2]; 0: off (the paper)
+            "leader_position_integral": rc.number("leader_position_integral", d.position_integral, lo=0.0, hi=10.0),
+            # ... while the leader is within this distance of its reference point [m]
+            "position_integral_zone": rc.number("position_integral_zone", d.position_integral_zone, lo=0.0,
+                                                lo_strict=True, hi=100.0),
             # formation.py: the followers' formation frame from a filtered leader heading [s]; 0: off
             "leader_heading_filter_s": rc.number("leader_heading_filter_s", 0.0, lo=0.0, hi=10.0),
             # formation.py: the followers take the leader's acceleration through a filter [s]; 0: off

@@ -25,6 +25,9 @@ Choices the paper leaves open (documented in docs/method.md):
   the observer's d_hat_v); "without LVTD" uses that v'_f and
   its backward difference as v''_f; |alpha_u| in eq. (34) is floored at
   alpha_u_min, keeping its sign.
+Beyond the paper (options, off by default): position_integral adds k_i times the
+  integrals of x_e, y_e to eq. (18), advanced only within position_integral_zone of
+  the reference (formation.py gives it to the leader only).
 
 Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.  This
 class is the reference; dssmc_native.py runs the same period in C, bit for bit.
@@ -94,6 +97,8 @@ class ControllerConfig:
     alpha_u_min: float = 0.1         # floor on |alpha_u| in eq. (34) [m/s]
     anti_windup: bool = False        # hold the integrals of eq. (19)/(25) while the command saturates
     sway_estimate_in_vdot: bool = False   # include d_hat_v in v'_f (eq. 3, row 5); the paper leaves sway uncompensated
+    position_integral: float = 0.0   # k_i [1/s^2] of the position error's integral in eq. (18); 0: the paper's
+    position_integral_zone: float = 0.3   # ... which integrates while |(x_e, y_e)| < this [m]
 
 
 class _ScalarMath:
@@ -161,6 +166,8 @@ class DSSMCController:
         self.observer.reset(u, v, r)
         self.int_ue = 0.0 * u            # integral of u_e, eq. (19)
         self.int_ve = 0.0 * u            # integral of v_e, eq. (25)
+        self.int_xe = 0.0 * u            # integrals of x_e, y_e (position_integral; not in the paper)
+        self.int_ye = 0.0 * u
         self.tau_prev = (0.0 * u, 0.0 * u)
         alpha_u, _, p = self._alpha_and_p(state, ref)
         self.filter_u.reset(alpha_u)     # X_u(0) = alpha_u(0), eq. (21)
@@ -187,6 +194,11 @@ class DSSMCController:
         W = xp.sqrt(xe * xe + ye * ye + g.C)
         A = ref.x_dot - g.k1 * xe / W
         B = ref.y_dot - g.k2 * ye / W
+        ki = self.cfg.position_integral
+        if ki != 0.0:
+            # not in the paper: A, B also steer by k_i times the position error's integral
+            # (an integral line-of-sight's remedy for a current), so A', B' get -k_i x_e, -k_i y_e
+            A, B = A - ki * self.int_xe, B - ki * self.int_ye
         # eq. (18): [alpha_u, alpha_v] = R(psi)^T [A, B]
         alpha_u = c * A + s * B
         alpha_v = -s * A + c * B
@@ -197,6 +209,8 @@ class DSSMCController:
         W1, W3 = 1.0 / W, 1.0 / (W * W * W)
         A_dot = ref.x_ddot - g.k1 * (W1 - W3 * xe * xe) * xe_dot + g.k1 * W3 * xe * ye * ye_dot
         B_dot = ref.y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
+        if ki != 0.0:
+            A_dot, B_dot = A_dot - ki * xe, B_dot - ki * ye
         # eq. (28): p = -A' sin(psi) + B' cos(psi)
         p = -A_dot * s + B_dot * c
         return alpha_u, alpha_v, p
@@ -265,6 +279,11 @@ class DSSMCController:
         else:
             self.int_ue = self.int_ue + dt * u_e
             self.int_ve = self.int_ve + dt * v_e
+        if self.cfg.position_integral != 0.0:
+            # conditional integration: only near the reference, so a start far off winds nothing up
+            near = xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
+            self.int_xe = self.int_xe + xp.where(near, dt * xe, 0.0)
+            self.int_ye = self.int_ye + xp.where(near, dt * ye, 0.0)
 
         self.terms = dict(
             xe=xe, ye=ye, alpha_u=alpha_u, alpha_v=alpha_v, u_e=u_e, v_e=v_e, s1=s1, s2=s2,

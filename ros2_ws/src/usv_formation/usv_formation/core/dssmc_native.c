@@ -15,7 +15,7 @@ enum {
     TAU_U_MAX, TAU_R_MAX, DTAU_U_MAX, DTAU_R_MAX,                            /* limits */
     M11, M22, M33, D11, D11_ABS, D22, D22_ABS, D33, D33_ABS,                 /* nominal model */
     LD_U, LD_V, LD_R, DECAY_U, DECAY_V, DECAY_R,                             /* observer */
-    DT, LVTD_RR, USE_LVTD, ALPHA_U_MIN, ANTI_WINDUP, SWAY_IN_VDOT,
+    DT, LVTD_RR, USE_LVTD, ALPHA_U_MIN, ANTI_WINDUP, SWAY_IN_VDOT, POS_KI, POS_ZONE,
     N_CFG
 };
 
@@ -23,6 +23,7 @@ enum {
 enum {
     STARTED, Z_U, Z_V, Z_R, PENDING, P_U, P_V, P_R, P_TAU_U, P_TAU_R, N0_U, N0_V, N0_R,
     INT_UE, INT_VE, TAU_PREV_U, TAU_PREV_R, XU, XU_DOT, XP, XP_DOT, LV_X1, LV_X2, V_DOT_PREV,
+    INT_XE, INT_YE,
     N_ST
 };
 
@@ -57,7 +58,7 @@ static double sway_acceleration(const double *c, double u, double v, double r, d
 }
 
 /* dssmc.py _alpha_and_p: eq. (18) and eq. (28) corrected */
-static void alpha_and_p(const double *c, const double *s_, const double *ref,
+static void alpha_and_p(const double *c, const double *st, const double *s_, const double *ref,
                         double *alpha_u, double *alpha_v, double *p)
 {
     double x = s_[0], y = s_[1], psi = s_[2], u = s_[3], v = s_[4];
@@ -66,6 +67,11 @@ static void alpha_and_p(const double *c, const double *s_, const double *ref,
     double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
     double A = ref[2] - c[K1] * xe / W;
     double B = ref[3] - c[K2] * ye / W;
+    double ki = c[POS_KI];
+    if (ki != 0.0) {                                         /* position_integral (not in the paper) */
+        A = A - ki * st[INT_XE];
+        B = B - ki * st[INT_YE];
+    }
     *alpha_u = cs * A + sn * B;                              /* eq. (18): R(psi)^T [A, B] */
     *alpha_v = -sn * A + cs * B;
     double xe_dot = u * cs - v * sn - ref[2];                /* eq. (15) */
@@ -74,6 +80,10 @@ static void alpha_and_p(const double *c, const double *s_, const double *ref,
     /* eq. (27)/(28), bracket derivatives with x''_fd / y''_fd (corrected) */
     double A_dot = ref[4] - c[K1] * (W1 - W3 * xe * xe) * xe_dot + c[K1] * W3 * xe * ye * ye_dot;
     double B_dot = ref[5] - c[K2] * (W1 - W3 * ye * ye) * ye_dot + c[K2] * W3 * xe * ye * xe_dot;
+    if (ki != 0.0) {
+        A_dot = A_dot - ki * xe;
+        B_dot = B_dot - ki * ye;
+    }
     *p = -A_dot * sn + B_dot * cs;                           /* eq. (28) */
 }
 
@@ -89,10 +99,12 @@ static void start(const double *c, double *st, const double *s_, const double *r
     st[PENDING] = 0.0;
     st[INT_UE] = 0.0 * u;
     st[INT_VE] = 0.0 * u;
+    st[INT_XE] = 0.0 * u;
+    st[INT_YE] = 0.0 * u;
     st[TAU_PREV_U] = 0.0 * u;
     st[TAU_PREV_R] = 0.0 * u;
     double alpha_u, alpha_v, p;
-    alpha_and_p(c, s_, ref, &alpha_u, &alpha_v, &p);
+    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p);
     st[XU] = alpha_u;                                        /* X_u(0) = alpha_u(0), eq. (21) */
     st[XU_DOT] = 0.0 * alpha_u;
     st[XP] = p;                                              /* X_p(0) = p(0), eq. (29) */
@@ -141,7 +153,7 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
     double d_hat_u = d_hat[0], d_hat_v = d_hat[1], d_hat_r = d_hat[2];
 
     double alpha_u, alpha_v, p;
-    alpha_and_p(c, s_, ref, &alpha_u, &alpha_v, &p);
+    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p);
     double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
 
     /* surge: eq. (21)-(22), (19), (24) */
@@ -201,6 +213,11 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
     } else {
         st[INT_UE] = st[INT_UE] + dt * u_e;
         st[INT_VE] = st[INT_VE] + dt * v_e;
+    }
+    if (c[POS_KI] != 0.0) {                                  /* only near the reference */
+        int near = sqrt(xe * xe + ye * ye) < c[POS_ZONE];
+        st[INT_XE] = st[INT_XE] + (near ? dt * xe : 0.0);
+        st[INT_YE] = st[INT_YE] + (near ? dt * ye : 0.0);
     }
 
     tau[0] = tau_u;

@@ -72,7 +72,8 @@ class NativeDSSMCController:
                         + [p.m11, p.m22, p.m33, p.d11, p.d11_abs, p.d22, p.d22_abs, p.d33, p.d33_abs]
                         + list(self._obs_constants)
                         + [self.dt, cfg.lvtd_rr, float(cfg.use_lvtd), cfg.alpha_u_min,
-                           float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot)])
+                           float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot),
+                           cfg.position_integral, cfg.position_integral_zone])
 
     @property
     def _started(self) -> bool:

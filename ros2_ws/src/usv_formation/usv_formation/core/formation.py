@@ -42,12 +42,16 @@ def make_path(ref: dict):
     raise ValueError(f"unknown reference type '{kind}'")
 
 
-def controller_config(scenario: Scenario, lvtd: bool | None = None) -> ControllerConfig:
+def controller_config(scenario: Scenario, lvtd: bool | None = None, role: str = "follower") -> ControllerConfig:
+    """The DSSMC options of a vessel of `role`: the scenario's, and the leader's position
+    integral (`controller.leader_position_integral`) for the leader only."""
     c = scenario.controller
     return ControllerConfig(observer_bandwidth=tuple(c["observer_bandwidth"]), lvtd_rr=c["lvtd_rr"],
                             use_lvtd=scenario.lvtd if lvtd is None else lvtd,
                             alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"],
-                            sway_estimate_in_vdot=c["sway_estimate_in_vdot"])
+                            sway_estimate_in_vdot=c["sway_estimate_in_vdot"],
+                            position_integral=c["leader_position_integral"] if role == "leader" else 0.0,
+                            position_integral_zone=c["position_integral_zone"])
 
 
 def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = None,
@@ -70,7 +74,7 @@ def make_controller(scenario: Scenario, vessel: VesselSpec, lvtd: bool | None = 
                 return Nmpc(*base, source=scenario.source)
             return PerRun(lambda: Nmpc(*base, source=scenario.source))
         return {"pid_los": PidLos, "backstepping": Backstepping}[law](*base, xp)
-    args = (Gains(**vessel.gains), vessel.limits, scenario.model, controller_config(scenario, lvtd),
+    args = (Gains(**vessel.gains), vessel.limits, scenario.model, controller_config(scenario, lvtd, vessel.role),
             scenario.control_period)
     if xp is SCALAR_MATH and native_lib() is not None:
         return NativeDSSMCController(*args)

@@ -66,7 +66,7 @@ class Scenario:
     noise: MeasurementNoise
     initial_spread: dict[str, float]  # {"position": m, "heading": rad}: uniform +- added to each initial pose
     controller: dict[str, Any]      # observer_bandwidth, lvtd_rr, alpha_u_min, anti_windup, sway_estimate_in_vdot,
-                                    # leader_yaw_accel_feedforward
+                                    # leader_yaw_accel_feedforward, ... (usv_formation core/config.py: every key)
     vessels: tuple[VesselSpec, ...]
     band_m: float = 0.2             # settling band for the metrics [m]
     current: tuple[float, float] = (0.0, 0.0)   # ocean current, world frame [m/s] (environment.current)
