@@ -108,9 +108,10 @@ def parse_with(texts: list[str], files: list[Path]) -> list | None:
             print(f"error: --with {key}: the value is not YAML ({e.problem})", file=sys.stderr)
             return None
     for f in files:
+        data = read_scenario_data(f)
         for key, value in tried:
             try:
-                parse_scenario(with_controller(read_scenario_data(f), key, value), f"--with {key}")
+                parse_scenario(with_controller(data, key, value), f"--with {key}")
             except ScenarioError as e:
                 print(f"error: {e}", file=sys.stderr)
                 return None
