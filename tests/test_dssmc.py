@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from usv_formation.core.dssmc import ARRAY_MATH, SCALAR_MATH, ControllerConfig, DSSMCController, Gains
+from usv_formation.core.dssmc import (ARRAY_MATH, POSITION_INTEGRAL_FORMS, SCALAR_MATH, ControllerConfig,
+                                      DSSMCController, Gains)
 from usv_formation.core.geometry import Reference
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.model import VesselParams, dynamics, rk4_step
@@ -176,6 +177,22 @@ def test_integrals_hold_while_saturated_only_with_anti_windup(anti_windup):
         assert abs(ints[-1]) > 0.01
 
 
+@pytest.mark.parametrize("xp", [SCALAR_MATH, ARRAY_MATH], ids=["scalar", "array"])
+def test_forward_only_floors_the_surge_reference_not_only_its_magnitude(xp):
+    """A vessel 4 m ahead of a reference point coming at 0.5 m/s: eq. (18) asks it to back
+    towards it (alpha_u < 0); forward_only makes that alpha_u_min ahead, and a reference
+    ahead of the vessel is left as it is."""
+    def alpha_u(ahead_m, **cfg):
+        ctrl = DSSMCController(Gains(), ActuatorLimits(30.0, 20.0, 150.0, 100.0), P, ControllerConfig(**cfg), 0.01, xp)
+        state = (ahead_m, 0.0, 0.0, 0.0, 0.0, 0.0)
+        ctrl.step(state if xp is SCALAR_MATH else tuple(np.array([s]) for s in state),
+                  Reference(0.0, 0.0, 0.5, 0.0, 0.0, 0.0))
+        return np.asarray(ctrl.terms["alpha_u"]).item()
+    assert alpha_u(4.0) < 0.0
+    assert alpha_u(4.0, forward_only=True) == 0.1 and alpha_u(4.0, forward_only=True, alpha_u_min=0.3) == 0.3
+    assert alpha_u(-4.0, forward_only=True) == alpha_u(-4.0) > 0.1
+
+
 def _line_run(cfg, steps=6000):
     """On a line at 1 m/s from 5 m off, a steady push the observer's slow surge channel hardly
     follows: the position errors' integrals and |(x_e, y_e)| of every step."""
@@ -191,10 +208,12 @@ def _line_run(cfg, steps=6000):
     return np.array(ints), np.array(err)
 
 
-def test_the_position_integral_removes_a_steady_offset_and_winds_nothing_up_far_off():
+@pytest.mark.parametrize("form", POSITION_INTEGRAL_FORMS)
+def test_the_position_integral_removes_a_steady_offset_and_winds_nothing_up_far_off(form):
     slow = dict(observer_bandwidth=(0.005, 10.0, 10.0))
     _, plain = _line_run(ControllerConfig(**slow))
-    ints, integ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0))
+    ints, integ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0,
+                                             position_integral_form=form))
     far = integ > 2.0
     assert far[0] and np.all(ints[:np.argmin(far)] == 0.0)     # nothing integrated until within 2 m
     assert plain[-500:].mean() > 0.5                             # the plain law keeps an offset ...

@@ -149,6 +149,34 @@ def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_pat
                    "controller.leader_position_integral", ">= 0")
     assert_refused(tmp_path, circle_path, "controller: {position_integral_zone: 0}",
                    "controller.position_integral_zone", "> 0")
+    assert_refused(tmp_path, circle_path, "controller: {position_integral_form: derivative}",
+                   "controller.position_integral_form", "exact")
+
+
+def test_forward_only_keeps_case_1s_followers_from_sailing_astern(repo, tmp_path, capsys):
+    """Seed 28 of montecarlo.sh's draws on case 1's RTK file: as shipped (without forward_only)
+    both followers back onto their slots and sail astern, heading flipped, to the end of the
+    run (montecarlo.sh counts it); with forward_only neither does."""
+    import dataclasses
+
+    import numpy as np
+
+    from usv_formation import montecarlo
+    from usv_formation.core.runner import run_headless
+    from usv_formation.scenario import parse_scenario
+    path = repo / "scenarios" / "circle_parallel_robust_rtk.yaml"
+    shipped = read_scenario_data(path)
+    assert load_scenario(path).controller["forward_only"] is False
+    out = tmp_path / "mc"
+    assert montecarlo.main([str(path), "--runs", "1", "--seed", "28", "--workers", "1", "--out", str(out)]) == 0
+    astern = json.loads((out / "summary.json").read_text())["astern"]
+    assert astern == {"runs": 1, "by_vessel": {"leader": 0, "follower_1": 1, "follower_2": 1}}
+    assert "astern: 1 run(s) with a vessel sailing astern" in capsys.readouterr().out
+    forward = levers.with_controller(shipped, "forward_only", True)
+    run = run_headless(dataclasses.replace(
+        parse_scenario(montecarlo.merged(forward, montecarlo.DEFAULT_DRAWS), "forward_only"), seed=28))
+    steady = slice(-int(50.0 / run.scenario.control_period), None)
+    assert all(np.all(run.column(f, "u")[steady] > 0.0) for f in ("follower_1", "follower_2"))
 
 
 @pytest.mark.unit

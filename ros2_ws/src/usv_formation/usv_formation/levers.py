@@ -52,7 +52,9 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "leader_velocity_filter_s": "the leader's velocity through a complementary filter",
                "observer_bandwidth": "the observer's bandwidths",
                "estimator_disturbance_rate": "the EKF's slow sway disturbance",
-               "leader_position_integral": "the leader's integral of its path error"}
+               "leader_position_integral": "the leader's integral of its path error",
+               "position_integral_form": "the reference form of the leader's integral",
+               "forward_only": "the forward-only surge reference"}
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)

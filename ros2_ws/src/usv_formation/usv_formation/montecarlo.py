@@ -91,7 +91,7 @@ def batch_job(job) -> list[dict]:
     """One task: (scenario data, its source's name, seeds, lvtd) -> run_batch's metrics.  It
     takes the data, not a file name: a cluster's workers need not see our files."""
     data, source, seeds, lvtd = job
-    return run_batch(parse_scenario(data, source), seeds, lvtd)
+    return run_batch(parse_scenario(data, source), seeds, lvtd, astern=True)
 
 
 def single_job(job) -> list[dict]:
@@ -210,6 +210,7 @@ def main(argv: list[str] | None = None) -> int:
                "settling_time_s": {"median": pct(settle[settled], 50), "p90": pct(settle[settled], 90),
                                    "max": float(settle[settled].max()) if settled.any() else None},
                "steady_rms_error_m": {"median": pct(rms, 50), "p90": pct(rms, 90), "max": float(np.nanmax(rms))},
+               "astern": astern_summary(results),
                "worst_seeds": worst, "wall_time_s": wall, "workers": workers, "cluster": args.cluster}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _histograms(out, settle[settled], rms, base.name, lvtd, band)
@@ -223,7 +224,20 @@ def main(argv: list[str] | None = None) -> int:
           f"steady RMS median {summary['steady_rms_error_m']['median']:.4f} m, p90 "
           f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
     print(f"converged: {summary['convergence_rule']} (steady window: the last {summary['steady_window_s']:g} s)")
+    if summary["astern"] is not None:
+        print(f"astern: {summary['astern']['runs']} run(s) with a vessel sailing astern (u < 0) through most of "
+              f"the steady window ({', '.join(f'{k} {n}' for k, n in summary['astern']['by_vessel'].items())})")
     return 0
+
+
+def astern_summary(results: list[dict]) -> dict | None:
+    """How many runs had a vessel astern (u < 0) through more than half of the steady window:
+    the position-tracking law (eq. 18) also holds a slot sailing backwards, heading flipped."""
+    if not results or "astern_share" not in results[0]:
+        return None                  # a job without the count (single_job)
+    astern = [{name: share > 0.5 for name, share in m["astern_share"].items()} for m in results]
+    return {"runs": sum(any(a.values()) for a in astern),
+            "by_vessel": {name: sum(a[name] for a in astern) for name in astern[0]}}
 
 
 def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:

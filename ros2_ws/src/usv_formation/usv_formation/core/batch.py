@@ -23,8 +23,9 @@ from .formation import Formation
 from .runner import add_law_stats
 
 
-def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) -> list[dict]:
-    """metrics.json of each run (the headless runner's schema, and its `seed`), in the order of `seeds`."""
+def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None, astern: bool = False) -> list[dict]:
+    """metrics.json of each run (the headless runner's schema, and its `seed`), in the order of `seeds`;
+    `astern`: also `astern_share`, per vessel the share of the steady window it sailed astern (u < 0)."""
     use_lvtd = scenario.lvtd if lvtd is None else lvtd
     R, V = len(seeds), len(scenario.vessels)
     parts = [plant_parts(dataclasses.replace(scenario, seed=int(s))) for s in seeds]
@@ -35,9 +36,14 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
     offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator(names, [v.role for _ in range(R) for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
+    window_s = min(acc.window_len_s, 0.5 * scenario.steps * scenario.control_period)   # acc.window_s() at the end
+    k_steady = scenario.steps - (int(np.floor((window_s - 1e-9) / scenario.control_period)) + 1)
+    astern_steps = np.zeros((R, V))
     for k in range(scenario.steps):
         measured = plant.measure().reshape(R, V, 6) if sensors is None else sensors.step(k, plant.x)
         x = plant.x.reshape(R, V, 6)
+        if astern and k >= k_steady:
+            astern_steps += x[:, :, 3] < 0.0
         out = formation.step(k, measured)
         err = np.hypot(x[:, :, 0] - out.desired[:, :, 0], x[:, :, 1] - out.desired[:, :, 1])
         form = formation_errors(x, offsets, out.desired[:, 0])
@@ -45,5 +51,8 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None) ->
     runs = acc.result_per_run(scenario.name, use_lvtd, R)
     for r, (m, seed) in enumerate(zip(runs, seeds)):
         m["seed"] = int(seed)
+        if astern:
+            m["astern_share"] = {v.name: float(astern_steps[r, i] / (scenario.steps - k_steady))
+                                 for i, v in enumerate(scenario.vessels)}
         add_law_stats(m, formation, r)
     return runs

@@ -12,7 +12,7 @@ from typing import Any
 
 from usv_sim.core.strict_yaml import Reader
 
-from .dssmc import GAIN_MAX, ControllerConfig, Gains
+from .dssmc import GAIN_MAX, POSITION_INTEGRAL_FORMS, ControllerConfig, Gains
 from .laws import LAW_GAIN_FIELDS, LAWS
 
 ESTIMATORS = ("none", "ekf")
@@ -62,6 +62,8 @@ class ControllerSections:
             "lvtd_rr": rc.number("lvtd_rr", d.lvtd_rr, lo=0.0, lo_strict=True, hi=1e4),
             "alpha_u_min": rc.number("alpha_u_min", d.alpha_u_min, lo=0.0, lo_strict=True, hi=10.0),
             "anti_windup": rc.boolean("anti_windup", d.anti_windup),
+            # dssmc.py: the surge reference never astern (alpha_u >= alpha_u_min); off: the paper's
+            "forward_only": rc.boolean("forward_only", d.forward_only),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
             # dssmc.py: the leader's path error integrated in eq. (18) [1/s^2]; 0: off (the paper)
@@ -69,6 +71,9 @@ class ControllerSections:
             # ... while the leader is within this distance of its reference point [m]
             "position_integral_zone": rc.number("position_integral_zone", d.position_integral_zone, lo=0.0,
                                                 lo_strict=True, hi=100.0),
+            # ... taken into eq. (18)/(27) exactly, or as a correction of the reference's velocity
+            "position_integral_form": rc.string("position_integral_form", d.position_integral_form,
+                                                choices=POSITION_INTEGRAL_FORMS),
             # formation.py: the followers' formation frame from a filtered leader heading [s]; 0: off
             "leader_heading_filter_s": rc.number("leader_heading_filter_s", 0.0, lo=0.0, hi=10.0),
             # formation.py: the followers take the leader's acceleration through a filter [s]; 0: off

@@ -27,7 +27,11 @@ Choices the paper leaves open (documented in docs/method.md):
   alpha_u_min, keeping its sign.
 Beyond the paper (options, off by default): position_integral adds k_i times the
   integrals of x_e, y_e to eq. (18), advanced only within position_integral_zone of
-  the reference (formation.py gives it to the leader only).
+  the reference (formation.py gives it to the leader only); position_integral_form
+  "exact" takes its exact derivative into eq. (27), "reference" instead corrects the
+  reference's velocity and acceleration (x_d' - k_i int x_e, x_d'' - k_i x_e) everywhere
+  they appear in eq. (15), (18) and (27); forward_only floors alpha_u itself (not only
+  its magnitude) at alpha_u_min, so no vessel backs onto its point and sails astern.
 
 Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.  This
 class is the reference; dssmc_native.py runs the same period in C, bit for bit.
@@ -87,6 +91,9 @@ TERM_NAMES = ("xe", "ye", "alpha_u", "alpha_v", "u_e", "v_e", "s1", "s2", "X_u",
               "tau_r_raw")
 
 
+POSITION_INTEGRAL_FORMS = ("exact", "reference")    # ControllerConfig.position_integral_form
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """What Tables 2/4 do not give; defaults documented in docs/method.md (a starting point)."""
@@ -99,6 +106,8 @@ class ControllerConfig:
     sway_estimate_in_vdot: bool = False   # include d_hat_v in v'_f (eq. 3, row 5); the paper leaves sway uncompensated
     position_integral: float = 0.0   # k_i [1/s^2] of the position error's integral in eq. (18); 0: the paper's
     position_integral_zone: float = 0.3   # ... which integrates while |(x_e, y_e)| < this [m]
+    position_integral_form: str = "exact"   # "exact": in A, B and A', B'; "reference": in x_d', x_d''
+    forward_only: bool = False       # floor alpha_u itself at +alpha_u_min: never a reference astern
 
 
 class _ScalarMath:
@@ -190,26 +199,36 @@ class DSSMCController:
         c, s = xp.cos(psi), xp.sin(psi)
         # eq. (14): position error
         xe, ye = x - ref.x, y - ref.y
+        x_dot, y_dot, x_ddot, y_ddot = ref.x_dot, ref.y_dot, ref.x_ddot, ref.y_ddot
+        ki = self.cfg.position_integral
+        exact = ki != 0.0 and self.cfg.position_integral_form == "exact"
+        if ki != 0.0 and not exact:
+            # not in the paper ("reference" form): the integral corrects the reference's velocity,
+            # its derivative the acceleration; eq. (15), (18) and (27) then read them as printed
+            x_dot, y_dot = x_dot - ki * self.int_xe, y_dot - ki * self.int_ye
+            x_ddot, y_ddot = x_ddot - ki * xe, y_ddot - ki * ye
         # eq. (18): W = sqrt(xe^2 + ye^2 + C)
         W = xp.sqrt(xe * xe + ye * ye + g.C)
-        A = ref.x_dot - g.k1 * xe / W
-        B = ref.y_dot - g.k2 * ye / W
-        ki = self.cfg.position_integral
-        if ki != 0.0:
-            # not in the paper: A, B also steer by k_i times the position error's integral
-            # (an integral line-of-sight's remedy for a current), so A', B' get -k_i x_e, -k_i y_e
+        A = x_dot - g.k1 * xe / W
+        B = y_dot - g.k2 * ye / W
+        if exact:
+            # not in the paper ("exact" form): A, B also steer by k_i times the position error's
+            # integral (an integral line-of-sight's remedy for a current), so A', B' get -k_i x_e, -k_i y_e
             A, B = A - ki * self.int_xe, B - ki * self.int_ye
         # eq. (18): [alpha_u, alpha_v] = R(psi)^T [A, B]
         alpha_u = c * A + s * B
         alpha_v = -s * A + c * B
+        if self.cfg.forward_only:
+            # not in the paper: a surge reference astern becomes alpha_u_min ahead
+            alpha_u = xp.where(alpha_u < self.cfg.alpha_u_min, self.cfg.alpha_u_min, alpha_u)
         # eq. (15): position error rate from the measured velocities
-        xe_dot = u * c - v * s - ref.x_dot
-        ye_dot = u * s + v * c - ref.y_dot
+        xe_dot = u * c - v * s - x_dot
+        ye_dot = u * s + v * c - y_dot
         # eq. (27)/(28), bracket derivatives, with x''_fd / y''_fd (corrected)
         W1, W3 = 1.0 / W, 1.0 / (W * W * W)
-        A_dot = ref.x_ddot - g.k1 * (W1 - W3 * xe * xe) * xe_dot + g.k1 * W3 * xe * ye * ye_dot
-        B_dot = ref.y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
-        if ki != 0.0:
+        A_dot = x_ddot - g.k1 * (W1 - W3 * xe * xe) * xe_dot + g.k1 * W3 * xe * ye * ye_dot
+        B_dot = y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
+        if exact:
             A_dot, B_dot = A_dot - ki * xe, B_dot - ki * ye
         # eq. (28): p = -A' sin(psi) + B' cos(psi)
         p = -A_dot * s + B_dot * c

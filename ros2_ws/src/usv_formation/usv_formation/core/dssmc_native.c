@@ -16,6 +16,7 @@ enum {
     M11, M22, M33, D11, D11_ABS, D22, D22_ABS, D33, D33_ABS,                 /* nominal model */
     LD_U, LD_V, LD_R, DECAY_U, DECAY_V, DECAY_R,                             /* observer */
     DT, LVTD_RR, USE_LVTD, ALPHA_U_MIN, ANTI_WINDUP, SWAY_IN_VDOT, POS_KI, POS_ZONE,
+    POS_REF_FORM, FORWARD_ONLY,
     N_CFG
 };
 
@@ -64,23 +65,33 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double x = s_[0], y = s_[1], psi = s_[2], u = s_[3], v = s_[4];
     double cs = cos(psi), sn = sin(psi);
     double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
-    double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
-    double A = ref[2] - c[K1] * xe / W;
-    double B = ref[3] - c[K2] * ye / W;
+    double x_dot = ref[2], y_dot = ref[3], x_ddot = ref[4], y_ddot = ref[5];
     double ki = c[POS_KI];
-    if (ki != 0.0) {                                         /* position_integral (not in the paper) */
+    int exact = ki != 0.0 && c[POS_REF_FORM] == 0.0;
+    if (ki != 0.0 && !exact) {                               /* position_integral, "reference" form */
+        x_dot = x_dot - ki * st[INT_XE];
+        y_dot = y_dot - ki * st[INT_YE];
+        x_ddot = x_ddot - ki * xe;
+        y_ddot = y_ddot - ki * ye;
+    }
+    double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
+    double A = x_dot - c[K1] * xe / W;
+    double B = y_dot - c[K2] * ye / W;
+    if (exact) {                                             /* position_integral, "exact" form */
         A = A - ki * st[INT_XE];
         B = B - ki * st[INT_YE];
     }
     *alpha_u = cs * A + sn * B;                              /* eq. (18): R(psi)^T [A, B] */
     *alpha_v = -sn * A + cs * B;
-    double xe_dot = u * cs - v * sn - ref[2];                /* eq. (15) */
-    double ye_dot = u * sn + v * cs - ref[3];
+    if (c[FORWARD_ONLY] != 0.0 && *alpha_u < c[ALPHA_U_MIN]) /* forward_only (not in the paper) */
+        *alpha_u = c[ALPHA_U_MIN];
+    double xe_dot = u * cs - v * sn - x_dot;                 /* eq. (15) */
+    double ye_dot = u * sn + v * cs - y_dot;
     double W1 = 1.0 / W, W3 = 1.0 / (W * W * W);
     /* eq. (27)/(28), bracket derivatives with x''_fd / y''_fd (corrected) */
-    double A_dot = ref[4] - c[K1] * (W1 - W3 * xe * xe) * xe_dot + c[K1] * W3 * xe * ye * ye_dot;
-    double B_dot = ref[5] - c[K2] * (W1 - W3 * ye * ye) * ye_dot + c[K2] * W3 * xe * ye * xe_dot;
-    if (ki != 0.0) {
+    double A_dot = x_ddot - c[K1] * (W1 - W3 * xe * xe) * xe_dot + c[K1] * W3 * xe * ye * ye_dot;
+    double B_dot = y_ddot - c[K2] * (W1 - W3 * ye * ye) * ye_dot + c[K2] * W3 * xe * ye * xe_dot;
+    if (exact) {
         A_dot = A_dot - ki * xe;
         B_dot = B_dot - ki * ye;
     }

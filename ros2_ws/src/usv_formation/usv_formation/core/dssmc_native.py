@@ -73,7 +73,8 @@ class NativeDSSMCController:
                         + list(self._obs_constants)
                         + [self.dt, cfg.lvtd_rr, float(cfg.use_lvtd), cfg.alpha_u_min,
                            float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot),
-                           cfg.position_integral, cfg.position_integral_zone])
+                           cfg.position_integral, cfg.position_integral_zone,
+                           float(cfg.position_integral_form == "reference"), float(cfg.forward_only)])
 
     @property
     def _started(self) -> bool:
