@@ -95,16 +95,20 @@ def test_bad_record_topics_start_nothing(repo, tmp_path, args, expect):
 def test_a_run_over_udp_equals_headless_and_uses_no_shared_memory(repo, tmp_path, line_path, transport):
     """USV_TRANSPORT=udp: the same numbers as the headless run, the bag whole, and no Fast DDS
     shared-memory file for the run's domain (ports 7400 + 250 d ... + 249) while it runs;
-    the default (shm) run beside it shows that the watch sees them."""
+    the default (shm) run beside it shows that the watch sees them.  Files that were there
+    before the run (a killed process's leftovers: Fast DDS does not remove them) are not its."""
     p = tmp_path / "short.yaml"
     p.write_text(f"base: {line_path}\nduration: 3.0\n")
     out = tmp_path / "out"
+    dds_files = lambda: {f.name for f in Path("/dev/shm").iterdir()  # noqa: E731
+                         if f.name.startswith(("fastrtps_port", "fast_datasharing"))}
+    before = dds_files()
     run = subprocess.Popen([str(repo / "scripts" / "run_scenario.sh"), str(p), "--no-lvtd", "--out", str(out)],
                            cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                            env=dict(os.environ, USV_TRANSPORT=transport))
     seen = set()
     while run.poll() is None:                  # the files live as long as the run's participants
-        seen |= {f.name for f in Path("/dev/shm").iterdir() if f.name.startswith(("fastrtps_port", "fast_datasharing"))}
+        seen |= dds_files() - before
         time.sleep(0.05)
     stdout, stderr = run.communicate()
     assert run.returncode == 0, stderr[-3000:]
