@@ -224,17 +224,15 @@ def main(argv: list[str] | None = None) -> int:
           f"steady RMS median {summary['steady_rms_error_m']['median']:.4f} m, p90 "
           f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
     print(f"converged: {summary['convergence_rule']} (steady window: the last {summary['steady_window_s']:g} s)")
-    if summary["astern"] is not None:
-        print(f"astern: {summary['astern']['runs']} run(s) with a vessel sailing astern (u < 0) through most of "
-              f"the steady window ({', '.join(f'{k} {n}' for k, n in summary['astern']['by_vessel'].items())})")
+    print(f"astern: {summary['astern']['runs']} run(s) with a vessel sailing astern (u < 0) through most of "
+          f"the steady window ({', '.join(f'{k} {n}' for k, n in summary['astern']['by_vessel'].items())})")
     return 0
 
 
-def astern_summary(results: list[dict]) -> dict | None:
-    """How many runs had a vessel astern (u < 0) through more than half of the steady window:
-    the position-tracking law (eq. 18) also holds a slot sailing backwards, heading flipped."""
-    if not results or "astern_share" not in results[0]:
-        return None                  # a job without the count (single_job)
+def astern_summary(results: list[dict]) -> dict:
+    """How many runs (batch_job's, with `astern_share`) had a vessel astern (u < 0) through more
+    than half of the steady window: the position-tracking law (eq. 18) also holds a slot
+    sailing backwards, heading flipped."""
     astern = [{name: share > 0.5 for name, share in m["astern_share"].items()} for m in results]
     return {"runs": sum(any(a.values()) for a in astern),
             "by_vessel": {name: sum(a[name] for a in astern) for name in astern[0]}}

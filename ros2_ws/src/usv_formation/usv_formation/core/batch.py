@@ -36,8 +36,7 @@ def run_batch(scenario: Scenario, seeds: list[int], lvtd: bool | None = None, as
     offsets = np.array(scenario.offsets)
     acc = MetricsAccumulator(names, [v.role for _ in range(R) for v in scenario.vessels],
                              scenario.control_period, scenario.band_m)
-    window_s = min(acc.window_len_s, 0.5 * scenario.steps * scenario.control_period)   # acc.window_s() at the end
-    k_steady = scenario.steps - (int(np.floor((window_s - 1e-9) / scenario.control_period)) + 1)
+    k_steady = scenario.steps - acc.window_samples(scenario.steps)      # the steady window's first step
     astern_steps = np.zeros((R, V))
     for k in range(scenario.steps):
         measured = plant.measure().reshape(R, V, 6) if sensors is None else sensors.step(k, plant.x)

@@ -201,8 +201,9 @@ class DSSMCController:
         xe, ye = x - ref.x, y - ref.y
         x_dot, y_dot, x_ddot, y_ddot = ref.x_dot, ref.y_dot, ref.x_ddot, ref.y_ddot
         ki = self.cfg.position_integral
-        exact = ki != 0.0 and self.cfg.position_integral_form == "exact"
-        if ki != 0.0 and not exact:
+        reference = ki != 0.0 and self.cfg.position_integral_form == "reference"
+        exact = ki != 0.0 and not reference
+        if reference:
             # not in the paper ("reference" form): the integral corrects the reference's velocity,
             # its derivative the acceleration; eq. (15), (18) and (27) then read them as printed
             x_dot, y_dot = x_dot - ki * self.int_xe, y_dot - ki * self.int_ye
@@ -219,7 +220,7 @@ class DSSMCController:
         alpha_u = c * A + s * B
         alpha_v = -s * A + c * B
         if self.cfg.forward_only:
-            # not in the paper: a surge reference astern becomes alpha_u_min ahead
+            # not in the paper: eq. (18)'s surge reference astern becomes alpha_u_min ahead
             alpha_u = xp.where(alpha_u < self.cfg.alpha_u_min, self.cfg.alpha_u_min, alpha_u)
         # eq. (15): position error rate from the measured velocities
         xe_dot = u * c - v * s - x_dot

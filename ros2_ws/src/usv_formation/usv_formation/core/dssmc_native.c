@@ -67,8 +67,9 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
     double x_dot = ref[2], y_dot = ref[3], x_ddot = ref[4], y_ddot = ref[5];
     double ki = c[POS_KI];
-    int exact = ki != 0.0 && c[POS_REF_FORM] == 0.0;
-    if (ki != 0.0 && !exact) {                               /* position_integral, "reference" form */
+    int reference = ki != 0.0 && c[POS_REF_FORM] != 0.0;
+    int exact = ki != 0.0 && !reference;
+    if (reference) {                                         /* position_integral, "reference" form */
         x_dot = x_dot - ki * st[INT_XE];
         y_dot = y_dot - ki * st[INT_YE];
         x_ddot = x_ddot - ki * xe;
@@ -83,7 +84,7 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     }
     *alpha_u = cs * A + sn * B;                              /* eq. (18): R(psi)^T [A, B] */
     *alpha_v = -sn * A + cs * B;
-    if (c[FORWARD_ONLY] != 0.0 && *alpha_u < c[ALPHA_U_MIN]) /* forward_only (not in the paper) */
+    if (c[FORWARD_ONLY] != 0.0 && *alpha_u < c[ALPHA_U_MIN]) /* forward_only: eq. (18), not in the paper */
         *alpha_u = c[ALPHA_U_MIN];
     double xe_dot = u * cs - v * sn - x_dot;                 /* eq. (15) */
     double ye_dot = u * sn + v * cs - y_dot;

@@ -92,14 +92,20 @@ class MetricsAccumulator:
             self.missed += np.asarray(missed, bool)
         self.count += 1
 
-    def window_s(self) -> float:
-        """The steady window [s]: the last window_s of the run, at most its second half."""
-        return min(self.window_len_s, 0.5 * self.count * self.dt)
+    def window_s(self, count: int | None = None) -> float:
+        """The steady window [s]: the last window_s of the run (of `count` samples; default: so
+        far), at most its second half."""
+        return min(self.window_len_s, 0.5 * (self.count if count is None else count) * self.dt)
+
+    def window_samples(self, count: int | None = None) -> int:
+        """How many of the last samples of a run of `count` (default: so far) the window holds."""
+        count = self.count if count is None else count
+        return min(count, self.window, int(math.floor((self.window_s(count) - 1e-9) / self.dt)) + 1)
 
     def steady(self, track: _ErrorTrack | None = None) -> np.ndarray:
         """The window's samples (oldest first), shape (m, n), of the tracking error (or `track`)."""
         ring = (track or self.tracking).ring
-        m = min(self.count, self.window, int(math.floor((self.window_s() - 1e-9) / self.dt)) + 1)
+        m = self.window_samples()
         start = (self.count - m) % self.window
         idx = (start + np.arange(m)) % self.window
         return ring[idx]
