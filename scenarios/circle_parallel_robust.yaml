@@ -16,6 +16,9 @@
 # same errors).
 # With RTK sensing see circle_parallel_robust_rtk.yaml.  scripts/levers.sh measures each change
 # against the paper's.
+# forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
+# its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
+# that do without it).
 name: circle_parallel_robust
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -31,7 +34,7 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
-             leader_heading_filter_s: 1.19, leader_accel_filter_s: 2.0}
+             leader_heading_filter_s: 1.19, leader_accel_filter_s: 2.0, forward_only: true}
 vessels:
   - name: leader
     role: leader

@@ -15,6 +15,12 @@
 # Then the leader's integral of its path error (leader_position_integral: 0.03 1/s^2, within
 # 0.3 m of its path): a current on the circle leaves the leader no steady offset (docs/robust.md).
 # scripts/levers.sh --robust _robust_rtk --condition rtk measures each change against the paper's.
+# The leader's integral in its reference form (position_integral_form: reference: a
+# correction of the reference's velocity and acceleration, docs/method.md), which the
+# sea wants (docs/robust.md).
+# forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
+# its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
+# that do without it).
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -32,8 +38,8 @@ model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22
 sensors: rtk
 controller: {observer_bandwidth: [10.0, 0.15, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
-             sway_estimate_in_vdot: true,
-             leader_position_integral: 0.03}
+             sway_estimate_in_vdot: true, forward_only: true,
+             leader_position_integral: 0.03, position_integral_form: reference}
 vessels:
   - name: leader
     role: leader

@@ -8,6 +8,8 @@
 # followers' slots jump with them.  A softer leader and smoother estimates leave them a
 # smooth leader (set by hand from Monte Carlo probes; docs/robust.md has the measurements):
 #   scripts/levers.sh --robust _robust_mb --condition moving_base --band 1.0 --shipped-only
+# Without the RTK file's forward_only: a follower whose slot jumps with the leader's fixes
+# holds it better when it may back onto it (docs/robust.md measures both).
 name: straight_triangle_robust_mb
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)

@@ -9,6 +9,9 @@
 # a slower LVTD, and the followers' filters of the leader's heading, acceleration and
 # velocity (formation.py).  scripts/levers.sh --robust _robust_rtk --condition rtk measures
 # each change against the paper's configuration.
+# forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
+# its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
+# that do without it).
 name: straight_triangle_robust_rtk
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -25,7 +28,7 @@ model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22
 sensors: rtk
 controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 13.1, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, leader_heading_filter_s: 3.81, leader_accel_filter_s: 0.98,
-             leader_velocity_filter_s: 0.131}
+             leader_velocity_filter_s: 0.131, forward_only: true}
 vessels:
   - name: leader
     role: leader

@@ -95,6 +95,7 @@ def test_a_monte_carlo_report_draws_its_histograms(tmp_path, line_path):
     assert montecarlo.main(argv) == 0
     page = tmp_path / "mc" / "report.html"
     assert "scripts/montecarlo.sh " + " ".join(argv) in page.read_text()
+    assert "through most of the steady window</td><td>0 (leader 0, follower_1 0, follower_2 0)" in page.read_text()
     dom, pixels = render(page, "report_montecarlo.png", tmp_path)
     attrs = html_attrs(dom)
     assert "errors" not in attrs and attrs.get("figures") == "2"

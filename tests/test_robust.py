@@ -33,10 +33,11 @@ def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, 
     assert sc.sensors.gnss.moving_base == (suffix == "_robust_mb")
     if suffix == "_robust_mb":      # the RTK file's configuration, its leader softer and not integrating
         rtk = read_scenario_data(repo / "scenarios" / f"{case}_robust_rtk.yaml")
-        mine = ("estimator_gnss_std", "leader_position_integral")
+        # its own noise model, no integral (so no form), and a vessel free to back onto its slot
+        mine = ("estimator_gnss_std", "leader_position_integral", "position_integral_form", "forward_only")
         assert {k: v for k, v in robust["controller"].items() if k not in mine} == \
             {k: v for k, v in rtk["controller"].items() if k not in mine}
-        assert sc.controller["leader_position_integral"] == 0.0
+        assert sc.controller["leader_position_integral"] == 0.0 and sc.controller["forward_only"] is False
         assert sc.band_m == 1.0 and sc.controller["estimator_gnss_std"] > sc.sensors.gnss.noise_std
         assert robust["vessels"][0]["gains"]["k1"] < rtk["vessels"][0]["gains"]["k1"]
 
@@ -154,27 +155,29 @@ def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_pat
 
 
 def test_forward_only_keeps_case_1s_followers_from_sailing_astern(repo, tmp_path, capsys):
-    """Seed 28 of montecarlo.sh's draws on case 1's RTK file: as shipped (without forward_only)
-    both followers back onto their slots and sail astern, heading flipped, to the end of the
-    run (montecarlo.sh counts it); with forward_only neither does."""
+    """Seed 28 of montecarlo.sh's draws on case 1's RTK file: as shipped (forward_only) neither
+    follower sails astern; without forward_only both back onto their slots and sail astern,
+    heading flipped, to the end of the run (montecarlo.sh counts it)."""
     import dataclasses
 
     import numpy as np
+    import yaml
 
     from usv_formation import montecarlo
     from usv_formation.core.runner import run_headless
     from usv_formation.scenario import parse_scenario
     path = repo / "scenarios" / "circle_parallel_robust_rtk.yaml"
     shipped = read_scenario_data(path)
-    assert load_scenario(path).controller["forward_only"] is False
+    assert load_scenario(path).controller["forward_only"] is True
+    backward = tmp_path / "backward.yaml"
+    backward.write_text(yaml.safe_dump(levers.with_controller(shipped, "forward_only", False)))
     out = tmp_path / "mc"
-    assert montecarlo.main([str(path), "--runs", "1", "--seed", "28", "--workers", "1", "--out", str(out)]) == 0
+    assert montecarlo.main([str(backward), "--runs", "1", "--seed", "28", "--workers", "1", "--out", str(out)]) == 0
     astern = json.loads((out / "summary.json").read_text())["astern"]
     assert astern == {"runs": 1, "by_vessel": {"leader": 0, "follower_1": 1, "follower_2": 1}}
     assert "astern: 1 run(s) with a vessel sailing astern" in capsys.readouterr().out
-    forward = levers.with_controller(shipped, "forward_only", True)
     run = run_headless(dataclasses.replace(
-        parse_scenario(montecarlo.merged(forward, montecarlo.DEFAULT_DRAWS), "forward_only"), seed=28))
+        parse_scenario(montecarlo.merged(shipped, montecarlo.DEFAULT_DRAWS), str(path)), seed=28))
     steady = slice(-int(50.0 / run.scenario.control_period), None)
     assert all(np.all(run.column(f, "u")[steady] > 0.0) for f in ("follower_1", "follower_2"))
 

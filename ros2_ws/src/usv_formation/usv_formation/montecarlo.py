@@ -244,6 +244,9 @@ def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
             "convergence rule": summary["convergence_rule"],
             **{f"settling time {q} [s]": summary["settling_time_s"][q] for q in ("median", "p90", "max")},
             **{f"steady RMS error {q} [m]": summary["steady_rms_error_m"][q] for q in ("median", "p90", "max")},
+            "runs with a vessel astern (u < 0) through most of the steady window":
+                f"{summary['astern']['runs']} ("
+                + ", ".join(f"{k} {n}" for k, n in summary["astern"]["by_vessel"].items()) + ")",
             "worst seeds": ", ".join(map(str, summary["worst_seeds"]))}
     figs = [histogram("Formation settling time (converged runs)", settle, "settling time [s]"),
             histogram(f"Formation steady RMS error (dashed: the {summary['band_m']:g} m band)", rms,
