@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{summary['steady_rms_error_m']['p90']:.4f} m; worst seeds {worst}; wrote {out}")
     print(f"converged: {summary['convergence_rule']} (steady window: the last {summary['steady_window_s']:g} s)")
     print(f"astern: {summary['astern']['runs']} run(s) with a vessel sailing astern (u < 0) through most of "
-          f"the steady window ({', '.join(f'{k} {n}' for k, n in summary['astern']['by_vessel'].items())})")
+          f"the steady window ({astern_by_vessel(summary['astern'])})")
     return 0
 
 
@@ -238,6 +238,11 @@ def astern_summary(results: list[dict]) -> dict:
             "by_vessel": {name: sum(a[name] for a in astern) for name in astern[0]}}
 
 
+def astern_by_vessel(astern: dict) -> str:
+    """astern_summary's count per vessel as text: "leader 0, follower_1 2, ..."."""
+    return ", ".join(f"{name} {n}" for name, n in astern["by_vessel"].items())
+
+
 def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
     from .report import command_line, histogram, summary_list, write_report
     rows = {"runs": summary["runs"], "converged": f"{summary['converged_share'] * 100:.1f} %",
@@ -245,8 +250,7 @@ def _html(out: Path, summary: dict, settle, rms, data: dict, argv) -> None:
             **{f"settling time {q} [s]": summary["settling_time_s"][q] for q in ("median", "p90", "max")},
             **{f"steady RMS error {q} [m]": summary["steady_rms_error_m"][q] for q in ("median", "p90", "max")},
             "runs with a vessel astern (u < 0) through most of the steady window":
-                f"{summary['astern']['runs']} ("
-                + ", ".join(f"{k} {n}" for k, n in summary["astern"]["by_vessel"].items()) + ")",
+                f"{summary['astern']['runs']} ({astern_by_vessel(summary['astern'])})",
             "worst seeds": ", ".join(map(str, summary["worst_seeds"]))}
     figs = [histogram("Formation settling time (converged runs)", settle, "settling time [s]"),
             histogram(f"Formation steady RMS error (dashed: the {summary['band_m']:g} m band)", rms,
