@@ -10,6 +10,7 @@
 #   scripts/levers.sh --robust _robust_mb --condition moving_base --band 1.0 --shipped-only
 # Without the RTK file's forward_only: a follower whose slot jumps with the leader's fixes
 # holds it better when it may back onto it (docs/robust.md measures both).
+# With the RTK file's yaw channel of the observer at 40 1/s (docs/robust.md measures it here too).
 name: straight_triangle_robust_mb
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -24,7 +25,7 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: {preset: standalone, gnss: {moving_base: true}}
-controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 13.1, alpha_u_min: 0.1, anti_windup: false,
+controller: {observer_bandwidth: [10.0, 10.0, 40.0], lvtd_rr: 13.1, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_gnss_std: 0.9, leader_heading_filter_s: 3.81, leader_accel_filter_s: 0.98,
              leader_velocity_filter_s: 0.131}
 vessels:

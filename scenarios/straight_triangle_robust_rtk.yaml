@@ -12,6 +12,9 @@
 # forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
 # its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
 # that do without it).
+# observer_bandwidth[2] = 40 1/s: the observer's yaw channel four times the paper's 10 1/s, which
+# lags the 0.5 rad/s yaw disturbance by about 5 % of it; that lag swings the leader's heading,
+# and each slot 5 m away with it (set by hand from Monte Carlo probes; docs/robust.md).
 name: straight_triangle_robust_rtk
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -26,7 +29,7 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
-controller: {observer_bandwidth: [10.0, 10.0, 10.0], lvtd_rr: 13.1, alpha_u_min: 0.1, anti_windup: false,
+controller: {observer_bandwidth: [10.0, 10.0, 40.0], lvtd_rr: 13.1, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, leader_heading_filter_s: 3.81, leader_accel_filter_s: 0.98,
              leader_velocity_filter_s: 0.131, forward_only: true}
 vessels:
