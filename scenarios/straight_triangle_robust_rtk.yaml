@@ -12,7 +12,7 @@
 # forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
 # its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
 # that do without it).
-# observer_bandwidth[2] = 40 1/s: the observer's yaw channel four times the paper's 10 1/s, which
+# observer_bandwidth[2] = 40 1/s: the observer's (eq. 9) yaw channel four times the paper's 10 1/s, which
 # lags the 0.5 rad/s yaw disturbance by about 5 % of it; that lag swings the leader's heading,
 # and each slot 5 m away with it (set by hand from Monte Carlo probes; docs/robust.md).
 name: straight_triangle_robust_rtk
