@@ -21,6 +21,14 @@
 # forward_only: alpha_u floored at +alpha_u_min after eq. (18), so that no vessel backs onto
 # its slot and then sails astern with its heading flipped (docs/robust.md counts the runs
 # that do without it).
+# observer_bandwidth[2] = 40 1/s: the observer's (eq. 9) yaw channel four times the paper's 10 1/s,
+# which lags the 0.5 rad/s yaw disturbance by about 5 % of it; that lag swings the leader's
+# heading, and each slot 5 m away with it (set by hand from Monte Carlo probes; docs/robust.md).
+# soft_start_s = 8 s: k1, k2 of eq. (18) rise from 0 over the first 8 s, so the start 2 m off
+# does not kick the yaw moment to its limit and back; and eta1 = 1.0 1/s (the tuner's 0.304
+# was inside its range, 0.02-1): the surge loop's error decays 3.3 times faster, so a follower
+# outside the circle catches up with its slot sooner (both set by hand from Monte Carlo probes;
+# docs/robust.md, "A soft start and a stiffer surge loop").
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -36,28 +44,28 @@ disturbance:
   yaw:   {bias: 1.0, terms: [{amplitude: 4.0, omega: 0.5}]}
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
-controller: {observer_bandwidth: [10.0, 0.15, 10.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
+controller: {observer_bandwidth: [10.0, 0.15, 40.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
-             sway_estimate_in_vdot: true, forward_only: true,
+             sway_estimate_in_vdot: true, soft_start_s: 8.0, forward_only: true,
              leader_position_integral: 0.03, position_integral_form: reference}
 vessels:
   - name: leader
     role: leader
     initial: {x: -5.0, y: -25.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 6.76, k2: 4.97, T1: 0.1, T2: 0.406, lambda1: 0.0001, lambda2: 30.1, lambda3: 0.345,
-            eta1: 0.304, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 206.0}
+            eta1: 1.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 206.0}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 150.0, dtau_r_max: 100.0}
   - name: follower_1
     role: follower
     offset: {L: 5.0, theta: pi/2}
     initial: {x: -6.0, y: -22.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
-            eta1: 0.304, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 29.2}
+            eta1: 1.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 300.0, dtau_r_max: 200.0}
   - name: follower_2
     role: follower
     offset: {L: 5.0, theta: -pi/2}
     initial: {x: -6.0, y: -32.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
-            eta1: 0.304, eta2: 0.339, eps1: 0.016, eps2: 0.016, C: 29.2}
+            eta1: 1.0, eta2: 0.339, eps1: 0.016, eps2: 0.016, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 15.0, dtau_u_max: 150.0, dtau_r_max: 100.0}

@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from usv_formation.core.dssmc import (ARRAY_MATH, POSITION_INTEGRAL_FORMS, SCALAR_MATH, ControllerConfig,
-                                      DSSMCController, Gains)
+                                      DSSMCController, Gains, soft_start)
 from usv_formation.core.geometry import Reference
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.model import VesselParams, dynamics, rk4_step
@@ -211,10 +211,67 @@ def _line_run(cfg, steps=6000):
 @pytest.mark.parametrize("form", POSITION_INTEGRAL_FORMS)
 def test_the_position_integral_removes_a_steady_offset_and_winds_nothing_up_far_off(form):
     slow = dict(observer_bandwidth=(0.005, 10.0, 10.0))
-    _, plain = _line_run(ControllerConfig(**slow))
+    _, plain = _line_run(ControllerConfig(**slow), steps=12000)
     ints, integ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0,
-                                             position_integral_form=form))
+                                             position_integral_form=form), steps=12000)
     far = integ > 2.0
     assert far[0] and np.all(ints[:np.argmin(far)] == 0.0)     # nothing integrated until within 2 m
     assert plain[-500:].mean() > 0.5                             # the plain law keeps an offset ...
     assert integ[-500:].mean() < 0.3 * plain[-500:].mean()      # ... which the integral removes
+
+
+def test_soft_start_is_a_smoothstep_from_zero_to_one():
+    assert soft_start(0.0, 2.0) == (0.0, 0.0) and soft_start(2.0, 2.0) == (1.0, 0.0)
+    assert soft_start(5.0, 0.0) == (1.0, 0.0) and soft_start(0.0, 0.0) == (1.0, 0.0)   # off
+    t = np.linspace(0.0, 2.0, 201)
+    f = np.array([soft_start(ti, 2.0)[0] for ti in t])
+    assert np.all(np.diff(f) > 0.0)
+    f_dot = np.array([soft_start(ti, 2.0)[1] for ti in t])
+    assert_allclose(f_dot[1:-1], (f[2:] - f[:-2]) / (t[2] - t[0]), atol=1e-4)
+
+
+@pytest.mark.parametrize("n", [0, 40, 150, 300])
+def test_soft_start_scales_the_position_feedback_and_takes_its_rate_into_p(n):
+    """soft_start_s = 2 s: eq. (18)'s feedback -f k e / W scaled by f(n dt), and eq. (28)'s p
+    the time derivative of (A, B) along a motion (central difference; r = 0), f' included."""
+    dt, psi, vel = 0.01, 0.3, np.array([0.8, 0.2])
+    plain = DSSMCController(Gains(), WIDE, P, ControllerConfig(), dt)
+    soft = DSSMCController(Gains(), WIDE, P, ControllerConfig(soft_start_s=2.0), dt)
+    R = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
+
+    def world_ab(ctrl, k):
+        ctrl.n_steps = k
+        x, y = np.array([3.0, -2.0]) + R @ vel * (k * dt)
+        ref = Reference(k * dt, 0.0, 1.0, 0.0, 0.0, 0.0)          # a point moving along x at 1 m/s
+        au, av, p = ctrl._alpha_and_p((x, y, psi, *vel, 0.0), ref)
+        return R @ np.array([au, av]), p
+
+    f = soft_start(n * dt, 2.0)[0]
+    ab_soft, p = world_ab(soft, n)
+    ab_plain, _ = world_ab(plain, n)
+    assert_allclose(ab_soft, (1.0 - f) * np.array([1.0, 0.0]) + f * ab_plain, atol=1e-12)
+    if n > 0:
+        dA, dB = (world_ab(soft, n + 1)[0] - world_ab(soft, n - 1)[0]) / (2 * dt)
+        assert p == pytest.approx(-dA * math.sin(psi) + dB * math.cos(psi), abs=2e-4)
+
+
+@pytest.mark.parametrize("form", POSITION_INTEGRAL_FORMS)
+def test_the_position_integral_changes_nothing_outside_its_zone(form):
+    """Far off the integrals do not advance, so neither they nor their rates (eq. 27) enter
+    the law: from 5 m off with a 2 m zone, the same commands as without the integral until
+    the vessel first comes within 2 m."""
+    def commands(cfg):
+        ctrl = DSSMCController(Gains(C=100.0), ActuatorLimits(30.0, 20.0, 150.0, 100.0), P, cfg, 0.01)
+        x, out = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0]), []
+        for k in range(3000):
+            t = k * 0.01
+            tau = ctrl.step(tuple(x), Reference(t, 0.0, 1.0, 0.0, 0.0, 0.0))
+            out.append((tau, math.hypot(ctrl.terms["xe"], ctrl.terms["ye"])))
+            x = rk4_step(dynamics, t, x, 0.01, np.array(tau), np.array([-1.0, 0.0, 0.0]), P)
+        return out
+    plain = commands(ControllerConfig())
+    integ = commands(ControllerConfig(position_integral=0.05, position_integral_zone=2.0, position_integral_form=form))
+    far = next(k for k, (_, e) in enumerate(integ) if e < 2.0)
+    assert far > 100
+    assert [tau for tau, _ in integ[:far]] == [tau for tau, _ in plain[:far]]
+    assert integ[-1][0] != plain[-1][0]                 # and within the zone it does act

@@ -54,7 +54,9 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "estimator_disturbance_rate": "the EKF's slow sway disturbance",
                "leader_position_integral": "the leader's integral of its path error",
                "position_integral_form": "the reference form of the leader's integral",
-               "forward_only": "the forward-only surge reference"}
+               "forward_only": "the forward-only surge reference",
+               "soft_start_s": "the soft start of the position gains",
+               "gains.eta1": "every vessel's surge reaching gain"}
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)
@@ -88,9 +90,14 @@ def _differs(robust: dict, paper: dict, back) -> bool:
 
 
 def with_controller(data: dict, key: str, value) -> dict:
-    """A copy of scenario data with controller.`key` set to `value` (a --with option)."""
+    """A copy of scenario data with controller.`key` set to `value` (a --with option), or,
+    for a key `gains.NAME`, every vessel's gain NAME."""
     d = json.loads(json.dumps(data))
-    d.setdefault("controller", {})[key] = value
+    if key.startswith("gains."):
+        for v in d["vessels"]:
+            v.setdefault("gains", {})[key[len("gains."):]] = value
+    else:
+        d.setdefault("controller", {})[key] = value
     return d
 
 
@@ -102,7 +109,7 @@ def parse_with(texts: list[str], files: list[Path]) -> list | None:
         key, sep, value = text.partition("=")
         key = key.strip()
         if not sep or not key:
-            print(f"error: --with must be KEY=VALUE (a controller key), got {text!r}", file=sys.stderr)
+            print(f"error: --with must be KEY=VALUE (a controller key, or gains.NAME), got {text!r}", file=sys.stderr)
             return None
         try:
             tried.append((key, yaml.safe_load(value)))
@@ -210,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--shipped-only", action="store_true", help="only the robust file as shipped and the paper's")
     ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
                     help="one more row: the robust file with controller.KEY set to VALUE (YAML, e.g. "
-                         "'observer_bandwidth=[10, 0.047, 10]'), tried, not kept; repeatable")
+                         "'observer_bandwidth=[10, 0.047, 10]'), or with every vessel's gain NAME for a KEY "
+                         "gains.NAME (e.g. gains.eta1=0.3), tried, not kept; repeatable")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/levers")
     args = ap.parse_args(argv)

@@ -64,6 +64,8 @@ class ControllerSections:
             "anti_windup": rc.boolean("anti_windup", d.anti_windup),
             # dssmc.py: the surge reference never astern (alpha_u >= alpha_u_min); off: the paper's
             "forward_only": rc.boolean("forward_only", d.forward_only),
+            # dssmc.py: eq. (18)'s k1, k2 rise from 0 over this many seconds [s]; 0: off (the paper)
+            "soft_start_s": rc.number("soft_start_s", d.soft_start_s, lo=0.0, hi=100.0),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
             # dssmc.py: the leader's path error integrated in eq. (18) [1/s^2]; 0: off (the paper)

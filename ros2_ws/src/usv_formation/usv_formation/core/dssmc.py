@@ -31,7 +31,10 @@ Beyond the paper (options, off by default): position_integral adds k_i times the
   "exact" takes its exact derivative into eq. (27), "reference" instead corrects the
   reference's velocity and acceleration (x_d' - k_i int x_e, x_d'' - k_i x_e) everywhere
   they appear in eq. (15), (18) and (27); forward_only floors alpha_u itself (not only
-  its magnitude) at alpha_u_min, so no vessel backs onto its point and sails astern.
+  its magnitude) at alpha_u_min, so no vessel backs onto its point and sails astern;
+  soft_start_s raises the position gains k1, k2 of eq. (18) from 0 to their value over
+  the first soft_start_s seconds (a smoothstep, its derivative in eq. (27)), so a vessel
+  that starts metres from its point is not kicked by the whole error at once.
 
 Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.  This
 class is the reference; dssmc_native.py runs the same period in C, bit for bit.
@@ -108,6 +111,7 @@ class ControllerConfig:
     position_integral_zone: float = 0.3   # ... which integrates while |(x_e, y_e)| < this [m]
     position_integral_form: str = "exact"   # "exact": in A, B and A', B'; "reference": in x_d', x_d''
     forward_only: bool = False       # floor alpha_u itself at +alpha_u_min: never a reference astern
+    soft_start_s: float = 0.0        # k1, k2 of eq. (18) rise from 0 over this many seconds [s]; 0: the paper's
 
 
 class _ScalarMath:
@@ -148,6 +152,16 @@ def limited(xp, tau_u, tau_r, prev, lim: ActuatorLimits, dt: float):
             xp.clip(xp.clip(tau_r, pr - dr, pr + dr), -lim.tau_r_max, lim.tau_r_max))
 
 
+def soft_start(t: float, duration: float) -> tuple[float, float]:
+    """soft_start_s's scale of k1, k2 at time t and its rate: a smoothstep f = x^2 (3 - 2x),
+    x = t / duration, from 0 at the start to 1 at `duration` with zero slope at both ends;
+    (1, 0) when `duration` is 0 (off) and after it."""
+    if duration <= 0.0 or t >= duration:
+        return 1.0, 0.0
+    x = t / duration
+    return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / duration
+
+
 class DSSMCController:
     """DSSMC for one vessel (or a batch of identical-structure vessels with ARRAY_MATH)."""
 
@@ -159,6 +173,7 @@ class DSSMCController:
         self.filter_p = FirstOrderFilter(gains.T2, dt)      # eq. (29)
         self.lvtd = TrackingDifferentiator(config.lvtd_rr, dt) if config.use_lvtd else None
         self.terms: dict[str, float] = {}
+        self.n_steps = 0                 # control periods since the start (soft_start_s)
         self._started = False
 
     def reset(self) -> None:
@@ -178,6 +193,7 @@ class DSSMCController:
         self.int_xe = 0.0 * u            # integrals of x_e, y_e (position_integral; not in the paper)
         self.int_ye = 0.0 * u
         self.tau_prev = (0.0 * u, 0.0 * u)
+        self.n_steps = 0
         alpha_u, _, p = self._alpha_and_p(state, ref)
         self.filter_u.reset(alpha_u)     # X_u(0) = alpha_u(0), eq. (21)
         self.filter_p.reset(p)           # X_p(0) = p(0), eq. (29)
@@ -203,15 +219,23 @@ class DSSMCController:
         ki = self.cfg.position_integral
         reference = ki != 0.0 and self.cfg.position_integral_form == "reference"
         exact = ki != 0.0 and not reference
+        if ki != 0.0:
+            # the integrals advance only near the reference (step), so their rates, which
+            # eq. (27) takes in, are x_e, y_e there and 0 farther off
+            near = xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
+            xe_rate, ye_rate = xp.where(near, xe, 0.0), xp.where(near, ye, 0.0)
         if reference:
             # not in the paper ("reference" form): the integral corrects the reference's velocity,
             # its derivative the acceleration; eq. (15), (18) and (27) then read them as printed
             x_dot, y_dot = x_dot - ki * self.int_xe, y_dot - ki * self.int_ye
-            x_ddot, y_ddot = x_ddot - ki * xe, y_ddot - ki * ye
+            x_ddot, y_ddot = x_ddot - ki * xe_rate, y_ddot - ki * ye_rate
+        # not in the paper (soft_start_s): the position gains scaled by f(t), 0 to 1, f' its rate
+        f, f_dot = soft_start(self.n_steps * self.dt, self.cfg.soft_start_s)
+        k1, k2 = f * g.k1, f * g.k2
         # eq. (18): W = sqrt(xe^2 + ye^2 + C)
         W = xp.sqrt(xe * xe + ye * ye + g.C)
-        A = x_dot - g.k1 * xe / W
-        B = y_dot - g.k2 * ye / W
+        A = x_dot - k1 * xe / W
+        B = y_dot - k2 * ye / W
         if exact:
             # not in the paper ("exact" form): A, B also steer by k_i times the position error's
             # integral (an integral line-of-sight's remedy for a current), so A', B' get -k_i x_e, -k_i y_e
@@ -227,10 +251,13 @@ class DSSMCController:
         ye_dot = u * s + v * c - y_dot
         # eq. (27)/(28), bracket derivatives, with x''_fd / y''_fd (corrected)
         W1, W3 = 1.0 / W, 1.0 / (W * W * W)
-        A_dot = x_ddot - g.k1 * (W1 - W3 * xe * xe) * xe_dot + g.k1 * W3 * xe * ye * ye_dot
-        B_dot = y_ddot - g.k2 * (W1 - W3 * ye * ye) * ye_dot + g.k2 * W3 * xe * ye * xe_dot
+        A_dot = x_ddot - k1 * (W1 - W3 * xe * xe) * xe_dot + k1 * W3 * xe * ye * ye_dot
+        B_dot = y_ddot - k2 * (W1 - W3 * ye * ye) * ye_dot + k2 * W3 * xe * ye * xe_dot
+        if f_dot != 0.0:
+            # soft_start_s: d/dt of -f k xe / W has the term -f' k xe / W
+            A_dot, B_dot = A_dot - f_dot * g.k1 * xe / W, B_dot - f_dot * g.k2 * ye / W
         if exact:
-            A_dot, B_dot = A_dot - ki * xe, B_dot - ki * ye
+            A_dot, B_dot = A_dot - ki * xe_rate, B_dot - ki * ye_rate
         # eq. (28): p = -A' sin(psi) + B' cos(psi)
         p = -A_dot * s + B_dot * c
         return alpha_u, alpha_v, p
@@ -304,6 +331,7 @@ class DSSMCController:
             near = xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
             self.int_xe = self.int_xe + xp.where(near, dt * xe, 0.0)
             self.int_ye = self.int_ye + xp.where(near, dt * ye, 0.0)
+        self.n_steps += 1
 
         self.terms = dict(
             xe=xe, ye=ye, alpha_u=alpha_u, alpha_v=alpha_v, u_e=u_e, v_e=v_e, s1=s1, s2=s2,

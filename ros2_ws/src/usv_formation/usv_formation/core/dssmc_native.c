@@ -16,7 +16,7 @@ enum {
     M11, M22, M33, D11, D11_ABS, D22, D22_ABS, D33, D33_ABS,                 /* nominal model */
     LD_U, LD_V, LD_R, DECAY_U, DECAY_V, DECAY_R,                             /* observer */
     DT, LVTD_RR, USE_LVTD, ALPHA_U_MIN, ANTI_WINDUP, SWAY_IN_VDOT, POS_KI, POS_ZONE,
-    POS_REF_FORM, FORWARD_ONLY,
+    POS_REF_FORM, FORWARD_ONLY, SOFT_START_S,
     N_CFG
 };
 
@@ -24,7 +24,7 @@ enum {
 enum {
     STARTED, Z_U, Z_V, Z_R, PENDING, P_U, P_V, P_R, P_TAU_U, P_TAU_R, N0_U, N0_V, N0_R,
     INT_UE, INT_VE, TAU_PREV_U, TAU_PREV_R, XU, XU_DOT, XP, XP_DOT, LV_X1, LV_X2, V_DOT_PREV,
-    INT_XE, INT_YE,
+    INT_XE, INT_YE, N_STEPS,
     N_ST
 };
 
@@ -58,6 +58,19 @@ static double sway_acceleration(const double *c, double u, double v, double r, d
     return (-c[M11] * u * r - d2 * v + d_v) / c[M22];
 }
 
+/* dssmc.py soft_start: the smoothstep scale of k1, k2 at time t (soft_start_s) and its rate */
+static void soft_start(double t, double duration, double *f, double *f_dot)
+{
+    if (duration <= 0.0 || t >= duration) {
+        *f = 1.0;
+        *f_dot = 0.0;
+        return;
+    }
+    double x = t / duration;
+    *f = x * x * (3.0 - 2.0 * x);
+    *f_dot = 6.0 * x * (1.0 - x) / duration;
+}
+
 /* dssmc.py _alpha_and_p: eq. (18) and eq. (28) corrected */
 static void alpha_and_p(const double *c, const double *st, const double *s_, const double *ref,
                         double *alpha_u, double *alpha_v, double *p)
@@ -69,15 +82,21 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double ki = c[POS_KI];
     int reference = ki != 0.0 && c[POS_REF_FORM] != 0.0;
     int exact = ki != 0.0 && !reference;
+    /* the integrals' rates: x_e, y_e within the zone, where they advance, 0 farther off */
+    int near = ki != 0.0 && sqrt(xe * xe + ye * ye) < c[POS_ZONE];
+    double xe_rate = near ? xe : 0.0, ye_rate = near ? ye : 0.0;
     if (reference) {                                         /* position_integral, "reference" form */
         x_dot = x_dot - ki * st[INT_XE];
         y_dot = y_dot - ki * st[INT_YE];
-        x_ddot = x_ddot - ki * xe;
-        y_ddot = y_ddot - ki * ye;
+        x_ddot = x_ddot - ki * xe_rate;
+        y_ddot = y_ddot - ki * ye_rate;
     }
+    double f, f_dot;                                         /* soft_start_s, not in the paper */
+    soft_start(st[N_STEPS] * c[DT], c[SOFT_START_S], &f, &f_dot);
+    double k1 = f * c[K1], k2 = f * c[K2];
     double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
-    double A = x_dot - c[K1] * xe / W;
-    double B = y_dot - c[K2] * ye / W;
+    double A = x_dot - k1 * xe / W;
+    double B = y_dot - k2 * ye / W;
     if (exact) {                                             /* position_integral, "exact" form */
         A = A - ki * st[INT_XE];
         B = B - ki * st[INT_YE];
@@ -90,11 +109,15 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double ye_dot = u * sn + v * cs - y_dot;
     double W1 = 1.0 / W, W3 = 1.0 / (W * W * W);
     /* eq. (27)/(28), bracket derivatives with x''_fd / y''_fd (corrected) */
-    double A_dot = x_ddot - c[K1] * (W1 - W3 * xe * xe) * xe_dot + c[K1] * W3 * xe * ye * ye_dot;
-    double B_dot = y_ddot - c[K2] * (W1 - W3 * ye * ye) * ye_dot + c[K2] * W3 * xe * ye * xe_dot;
+    double A_dot = x_ddot - k1 * (W1 - W3 * xe * xe) * xe_dot + k1 * W3 * xe * ye * ye_dot;
+    double B_dot = y_ddot - k2 * (W1 - W3 * ye * ye) * ye_dot + k2 * W3 * xe * ye * xe_dot;
+    if (f_dot != 0.0) {                                      /* soft_start_s: -f' k xe / W */
+        A_dot = A_dot - f_dot * c[K1] * xe / W;
+        B_dot = B_dot - f_dot * c[K2] * ye / W;
+    }
     if (exact) {
-        A_dot = A_dot - ki * xe;
-        B_dot = B_dot - ki * ye;
+        A_dot = A_dot - ki * xe_rate;
+        B_dot = B_dot - ki * ye_rate;
     }
     *p = -A_dot * sn + B_dot * cs;                           /* eq. (28) */
 }
@@ -115,6 +138,7 @@ static void start(const double *c, double *st, const double *s_, const double *r
     st[INT_YE] = 0.0 * u;
     st[TAU_PREV_U] = 0.0 * u;
     st[TAU_PREV_R] = 0.0 * u;
+    st[N_STEPS] = 0.0;
     double alpha_u, alpha_v, p;
     alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p);
     st[XU] = alpha_u;                                        /* X_u(0) = alpha_u(0), eq. (21) */
@@ -231,6 +255,7 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
         st[INT_XE] = st[INT_XE] + (near ? dt * xe : 0.0);
         st[INT_YE] = st[INT_YE] + (near ? dt * ye : 0.0);
     }
+    st[N_STEPS] = st[N_STEPS] + 1.0;
 
     tau[0] = tau_u;
     tau[1] = tau_r;

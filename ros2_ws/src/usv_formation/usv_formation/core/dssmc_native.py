@@ -74,7 +74,8 @@ class NativeDSSMCController:
                         + [self.dt, cfg.lvtd_rr, float(cfg.use_lvtd), cfg.alpha_u_min,
                            float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot),
                            cfg.position_integral, cfg.position_integral_zone,
-                           float(cfg.position_integral_form == "reference"), float(cfg.forward_only)])
+                           float(cfg.position_integral_form == "reference"), float(cfg.forward_only),
+                           cfg.soft_start_s])
 
     @property
     def _started(self) -> bool:

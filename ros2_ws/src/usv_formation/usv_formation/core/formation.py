@@ -49,6 +49,7 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None, role: str = 
     return ControllerConfig(observer_bandwidth=tuple(c["observer_bandwidth"]), lvtd_rr=c["lvtd_rr"],
                             use_lvtd=scenario.lvtd if lvtd is None else lvtd,
                             alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"], forward_only=c["forward_only"],
+                            soft_start_s=c["soft_start_s"],
                             sway_estimate_in_vdot=c["sway_estimate_in_vdot"],
                             position_integral=c["leader_position_integral"] if role == "leader" else 0.0,
                             position_integral_zone=c["position_integral_zone"],
