@@ -195,24 +195,25 @@ def test_forward_only_floors_the_surge_reference_not_only_its_magnitude(xp):
 
 def _line_run(cfg, steps=6000):
     """On a line at 1 m/s from 5 m off, a steady push the observer's slow surge channel hardly
-    follows: the position errors' integrals and |(x_e, y_e)| of every step."""
+    follows: the position errors' integrals, |(x_e, y_e)| and the command of every step."""
     ctrl = DSSMCController(Gains(C=100.0), ActuatorLimits(30.0, 20.0, 150.0, 100.0), P, cfg, 0.01)
     x = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0])
-    ints, err = [], []
+    ints, err, taus = [], [], []
     for k in range(steps):
         t = k * 0.01
         tau = ctrl.step(tuple(x), Reference(t, 0.0, 1.0, 0.0, 0.0, 0.0))
         ints.append((ctrl.int_xe, ctrl.int_ye))
         err.append(math.hypot(ctrl.terms["xe"], ctrl.terms["ye"]))
+        taus.append(tau)
         x = rk4_step(dynamics, t, x, 0.01, np.array(tau), np.array([-1.0, 0.0, 0.0]), P)
-    return np.array(ints), np.array(err)
+    return np.array(ints), np.array(err), taus
 
 
 @pytest.mark.parametrize("form", POSITION_INTEGRAL_FORMS)
 def test_the_position_integral_removes_a_steady_offset_and_winds_nothing_up_far_off(form):
     slow = dict(observer_bandwidth=(0.005, 10.0, 10.0))
-    _, plain = _line_run(ControllerConfig(**slow), steps=12000)
-    ints, integ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0,
+    _, plain, _ = _line_run(ControllerConfig(**slow), steps=12000)
+    ints, integ, _ = _line_run(ControllerConfig(**slow, position_integral=0.05, position_integral_zone=2.0,
                                              position_integral_form=form), steps=12000)
     far = integ > 2.0
     assert far[0] and np.all(ints[:np.argmin(far)] == 0.0)     # nothing integrated until within 2 m
@@ -261,14 +262,8 @@ def test_the_position_integral_changes_nothing_outside_its_zone(form):
     the law: from 5 m off with a 2 m zone, the same commands as without the integral until
     the vessel first comes within 2 m."""
     def commands(cfg):
-        ctrl = DSSMCController(Gains(C=100.0), ActuatorLimits(30.0, 20.0, 150.0, 100.0), P, cfg, 0.01)
-        x, out = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0]), []
-        for k in range(3000):
-            t = k * 0.01
-            tau = ctrl.step(tuple(x), Reference(t, 0.0, 1.0, 0.0, 0.0, 0.0))
-            out.append((tau, math.hypot(ctrl.terms["xe"], ctrl.terms["ye"])))
-            x = rk4_step(dynamics, t, x, 0.01, np.array(tau), np.array([-1.0, 0.0, 0.0]), P)
-        return out
+        _, err, taus = _line_run(cfg, steps=3000)
+        return list(zip(taus, err))
     plain = commands(ControllerConfig())
     integ = commands(ControllerConfig(position_integral=0.05, position_integral_zone=2.0, position_integral_form=form))
     far = next(k for k, (_, e) in enumerate(integ) if e < 2.0)

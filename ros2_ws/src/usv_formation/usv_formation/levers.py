@@ -55,8 +55,14 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "leader_position_integral": "the leader's integral of its path error",
                "position_integral_form": "the reference form of the leader's integral",
                "forward_only": "the forward-only surge reference",
-               "soft_start_s": "the soft start of the position gains",
-               "gains.eta1": "every vessel's surge reaching gain"}
+               "soft_start_s": "the soft start of the position gains"}
+
+
+def lever_name(key: str) -> str:
+    """A row's words for a controller key, or for a `gains.NAME` key (--with)."""
+    if key.startswith("gains."):
+        return f"every vessel's gain {key[len('gains.'):]}"
+    return LEVER_NAMES.get(key, key)
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)
@@ -77,7 +83,7 @@ def levers(robust: dict, paper: dict) -> dict:
         for v, pv in zip(d["vessels"], paper["vessels"]):
             v["gains"] = dict(pv["gains"])
     same = lambda a, b: json.dumps(a) == json.dumps(b)      # noqa: E731  (a list and a tuple alike)
-    out = {f"{LEVER_NAMES.get(k, k)} ({k})": controller(k) for k in robust.get("controller", {})
+    out = {f"{lever_name(k)} ({k})": controller(k) for k in robust.get("controller", {})
            if k in paper_ctrl and k != "estimator" and not same(robust["controller"][k], paper_ctrl[k])}
     out["the tuned gains (back to the paper's Table 2/4)"] = gains
     return {k: f for k, f in out.items() if _differs(robust, paper, f)}
@@ -251,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
         off = [(k, v) for k, v in ({} if args.shipped_only else TRIED).items()
                if not robust.get("controller", {}).get(k)]                # options the file leaves off
         for key, value in off + tried:
-            rows[f"with {LEVER_NAMES.get(key, key)} ({key}: {json.dumps(value)}), tried, not kept"] = \
+            rows[f"with {lever_name(key)} ({key}: {json.dumps(value)}), tried, not kept"] = \
                 with_controller(robust, key, value)
         rows["the paper's configuration"] = paper
         for label, data in rows.items():

@@ -208,6 +208,14 @@ class DSSMCController:
         d_v = d_hat_v if self.cfg.sway_estimate_in_vdot else 0.0
         return body_acceleration(u, v, r, 0.0, 0.0, 0.0, d_v, 0.0, self.p)[1]
 
+    def _integral_rates(self, xe, ye):
+        """The rates of the position error's integrals (position_integral): x_e, y_e within
+        position_integral_zone of the reference, 0 farther off (conditional integration, so
+        a start far off winds nothing up).  The integrals advance by them (step) and eq. (27)
+        takes them in."""
+        near = self.xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
+        return self.xp.where(near, xe, 0.0), self.xp.where(near, ye, 0.0)
+
     def _alpha_and_p(self, state, ref: Reference):
         """Virtual velocities, eq. (18), and the intermediate quantity p, eq. (28) corrected."""
         xp, g = self.xp, self.g
@@ -220,10 +228,7 @@ class DSSMCController:
         reference = ki != 0.0 and self.cfg.position_integral_form == "reference"
         exact = ki != 0.0 and not reference
         if ki != 0.0:
-            # the integrals advance only near the reference (step), so their rates, which
-            # eq. (27) takes in, are x_e, y_e there and 0 farther off
-            near = xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
-            xe_rate, ye_rate = xp.where(near, xe, 0.0), xp.where(near, ye, 0.0)
+            xe_rate, ye_rate = self._integral_rates(xe, ye)        # in eq. (27) below
         if reference:
             # not in the paper ("reference" form): the integral corrects the reference's velocity,
             # its derivative the acceleration; eq. (15), (18) and (27) then read them as printed
@@ -254,7 +259,7 @@ class DSSMCController:
         A_dot = x_ddot - k1 * (W1 - W3 * xe * xe) * xe_dot + k1 * W3 * xe * ye * ye_dot
         B_dot = y_ddot - k2 * (W1 - W3 * ye * ye) * ye_dot + k2 * W3 * xe * ye * xe_dot
         if f_dot != 0.0:
-            # soft_start_s: d/dt of -f k xe / W has the term -f' k xe / W
+            # soft_start_s: eq. (27)'s d/dt of -f k xe / W has the term -f' k xe / W
             A_dot, B_dot = A_dot - f_dot * g.k1 * xe / W, B_dot - f_dot * g.k2 * ye / W
         if exact:
             A_dot, B_dot = A_dot - ki * xe_rate, B_dot - ki * ye_rate
@@ -327,10 +332,9 @@ class DSSMCController:
             self.int_ue = self.int_ue + dt * u_e
             self.int_ve = self.int_ve + dt * v_e
         if self.cfg.position_integral != 0.0:
-            # conditional integration: only near the reference, so a start far off winds nothing up
-            near = xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
-            self.int_xe = self.int_xe + xp.where(near, dt * xe, 0.0)
-            self.int_ye = self.int_ye + xp.where(near, dt * ye, 0.0)
+            xe_rate, ye_rate = self._integral_rates(xe, ye)
+            self.int_xe = self.int_xe + dt * xe_rate
+            self.int_ye = self.int_ye + dt * ye_rate
         self.n_steps += 1
 
         self.terms = dict(

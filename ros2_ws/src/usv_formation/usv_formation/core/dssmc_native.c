@@ -71,6 +71,14 @@ static void soft_start(double t, double duration, double *f, double *f_dot)
     *f_dot = 6.0 * x * (1.0 - x) / duration;
 }
 
+/* dssmc.py _integral_rates: x_e, y_e within the zone (position_integral), 0 farther off */
+static void integral_rates(const double *c, double xe, double ye, double *xe_rate, double *ye_rate)
+{
+    int near = sqrt(xe * xe + ye * ye) < c[POS_ZONE];
+    *xe_rate = near ? xe : 0.0;
+    *ye_rate = near ? ye : 0.0;
+}
+
 /* dssmc.py _alpha_and_p: eq. (18) and eq. (28) corrected */
 static void alpha_and_p(const double *c, const double *st, const double *s_, const double *ref,
                         double *alpha_u, double *alpha_v, double *p)
@@ -82,9 +90,9 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double ki = c[POS_KI];
     int reference = ki != 0.0 && c[POS_REF_FORM] != 0.0;
     int exact = ki != 0.0 && !reference;
-    /* the integrals' rates: x_e, y_e within the zone, where they advance, 0 farther off */
-    int near = ki != 0.0 && sqrt(xe * xe + ye * ye) < c[POS_ZONE];
-    double xe_rate = near ? xe : 0.0, ye_rate = near ? ye : 0.0;
+    double xe_rate = 0.0, ye_rate = 0.0;                     /* the integrals' rates, in eq. (27) */
+    if (ki != 0.0)
+        integral_rates(c, xe, ye, &xe_rate, &ye_rate);
     if (reference) {                                         /* position_integral, "reference" form */
         x_dot = x_dot - ki * st[INT_XE];
         y_dot = y_dot - ki * st[INT_YE];
@@ -111,7 +119,7 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     /* eq. (27)/(28), bracket derivatives with x''_fd / y''_fd (corrected) */
     double A_dot = x_ddot - k1 * (W1 - W3 * xe * xe) * xe_dot + k1 * W3 * xe * ye * ye_dot;
     double B_dot = y_ddot - k2 * (W1 - W3 * ye * ye) * ye_dot + k2 * W3 * xe * ye * xe_dot;
-    if (f_dot != 0.0) {                                      /* soft_start_s: -f' k xe / W */
+    if (f_dot != 0.0) {                                      /* soft_start_s: eq. (27)'s -f' k xe / W */
         A_dot = A_dot - f_dot * c[K1] * xe / W;
         B_dot = B_dot - f_dot * c[K2] * ye / W;
     }
@@ -251,9 +259,10 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
         st[INT_VE] = st[INT_VE] + dt * v_e;
     }
     if (c[POS_KI] != 0.0) {                                  /* only near the reference */
-        int near = sqrt(xe * xe + ye * ye) < c[POS_ZONE];
-        st[INT_XE] = st[INT_XE] + (near ? dt * xe : 0.0);
-        st[INT_YE] = st[INT_YE] + (near ? dt * ye : 0.0);
+        double xe_rate, ye_rate;
+        integral_rates(c, xe, ye, &xe_rate, &ye_rate);
+        st[INT_XE] = st[INT_XE] + dt * xe_rate;
+        st[INT_YE] = st[INT_YE] + dt * ye_rate;
     }
     st[N_STEPS] = st[N_STEPS] + 1.0;
 
