@@ -33,11 +33,12 @@ def test_a_robust_scenario_is_the_paper_case_with_other_options_and_gains(repo, 
     assert sc.sensors.gnss.moving_base == (suffix == "_robust_mb")
     if suffix == "_robust_mb":      # the RTK file's configuration, its leader softer and not integrating
         rtk = read_scenario_data(repo / "scenarios" / f"{case}_robust_rtk.yaml")
-        # its own noise model, no integral (so no form), and a vessel free to back onto its slot
+        # its own noise model, no integral (so no form), its own forward_only (case 1: off)
         mine = ("estimator_gnss_std", "leader_position_integral", "position_integral_form", "forward_only")
         assert {k: v for k, v in robust["controller"].items() if k not in mine} == \
             {k: v for k, v in rtk["controller"].items() if k not in mine}
-        assert sc.controller["leader_position_integral"] == 0.0 and sc.controller["forward_only"] is False
+        assert sc.controller["leader_position_integral"] == 0.0
+        assert sc.controller["forward_only"] is (case == "straight_triangle")   # case 1's backs onto its slot
         assert sc.band_m == 1.0 and sc.controller["estimator_gnss_std"] > sc.sensors.gnss.noise_std
         assert robust["vessels"][0]["gains"]["k1"] < rtk["vessels"][0]["gains"]["k1"]
 
@@ -132,6 +133,33 @@ def test_the_heading_filter_passes_a_steady_turn_and_smooths_jitter():
 
 
 @pytest.mark.unit
+def test_the_complementary_heading_filter_follows_a_turns_start_and_smooths_jitter():
+    """A leader at rest that turns at 0.3 rad/s from 5 s to 10 s, its rate exact and its
+    heading with 0.01 rad of jitter, through filters of T = 3.8 s: the complementary form
+    follows the turn within 5 mrad all along and smooths the jitter at least five times;
+    the tracker, from the heading alone, is still more than 0.1 rad behind or past it
+    (the slot of a follower 5 m off, 0.5 m) at some point after the turn."""
+    import math
+
+    import numpy as np
+
+    from usv_formation.core.formation import HeadingFilter
+    from usv_formation.core.geometry import LeaderState
+    rng = np.random.default_rng(2)
+    comp, tracker = HeadingFilter(3.8, 0.01, "complementary"), HeadingFilter(3.8, 0.01, "tracker")
+    psi, err_c, err_t = 3.0, [], []
+    for k in range(3000):                                    # 30 s; the heading wraps at +-pi
+        r = 0.3 if 500 <= k < 1000 else 0.0
+        psi = math.remainder(psi + 0.01 * r, 2 * math.pi)
+        seen = LeaderState(0.0, 0.0, math.remainder(psi + rng.normal(0.0, 0.01), 2 * math.pi), 1.0, 0.0,
+                           r, 0.0, 0.0, 0.0)
+        err_c.append(math.remainder(comp(seen).psi - psi, 2 * math.pi))
+        err_t.append(math.remainder(tracker(seen).psi - psi, 2 * math.pi))
+    assert np.max(np.abs(err_c[100:])) < 5e-3 and np.std(err_c[100:]) < 0.01 / 5
+    assert np.max(np.abs(err_t[1000:])) > 0.1
+
+
+@pytest.mark.unit
 def test_the_heading_filter_is_off_by_default(circle_path):
     from usv_formation.core.formation import Formation
     sc = load_scenario(circle_path)
@@ -152,6 +180,8 @@ def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_pat
                    "controller.position_integral_zone", "> 0")
     assert_refused(tmp_path, circle_path, "controller: {position_integral_form: derivative}",
                    "controller.position_integral_form", "exact")
+    assert_refused(tmp_path, circle_path, "controller: {leader_heading_filter_form: kalman}",
+                   "controller.leader_heading_filter_form", "complementary")
 
 
 def test_forward_only_keeps_case_1s_followers_from_sailing_astern(repo, tmp_path, capsys):
@@ -242,17 +272,20 @@ def test_the_accel_filter_is_off_by_default_and_bounded(circle_path, tmp_path, c
 
 @pytest.mark.integration
 def test_the_robust_configuration_on_rtk_through_the_ros_graph_equals_the_headless_run(tmp_path, repo):
-    """Case 2's robust file for RTK sensing (the followers' three filters of the leader's state
-    on, RTK sensors, the EKF): the lock-step graph's nodes give the headless numbers bit for bit."""
+    """Case 2's robust file for RTK sensing (RTK sensors, the EKF; the followers' three filters
+    of the leader's state on, the heading's in its complementary form, the acceleration's
+    switched on here): the lock-step graph's nodes give the headless numbers bit for bit."""
     from rosutil import private_domain
     from test_ros_graph import assert_same_metrics
 
     from usv_formation.core.runner import run_headless
     from usv_formation.inprocess import run_graph
     p = tmp_path / "robust_rtk.yaml"
-    p.write_text(f"base: {repo / 'scenarios' / 'straight_triangle_robust_rtk.yaml'}\nname: robust_rtk\nduration: 2.0\n")
+    p.write_text(f"base: {repo / 'scenarios' / 'straight_triangle_robust_rtk.yaml'}\nname: robust_rtk\nduration: 2.0\n"
+                 "controller: {leader_accel_filter_s: 1.0}\n")
     sc = load_scenario(p)
     assert all(sc.controller[f"leader_{x}_filter_s"] > 0 for x in ("heading", "accel", "velocity"))
+    assert sc.controller["leader_heading_filter_form"] == "complementary" and sc.controller["estimator"] == "ekf"
     with private_domain() as domain:
         assert run_graph(p, domain, tmp_path / "metrics.json") == 0
     assert_same_metrics(json.loads((tmp_path / "metrics.json").read_text()), run_headless(sc).metrics, tol=0.0)

@@ -15,6 +15,8 @@ from usv_sim.core.strict_yaml import Reader
 from .dssmc import GAIN_MAX, POSITION_INTEGRAL_FORMS, ControllerConfig, Gains
 from .laws import LAW_GAIN_FIELDS, LAWS
 
+HEADING_FILTER_FORMS = ("tracker", "complementary")   # formation.HeadingFilter
+
 ESTIMATORS = ("none", "ekf")
 GAIN_FIELDS = {f.name: f.metadata for f in fields(Gains)}     # name -> {"unit", "positive"}
 
@@ -78,6 +80,9 @@ class ControllerSections:
                                                 choices=POSITION_INTEGRAL_FORMS),
             # formation.py: the followers' formation frame from a filtered leader heading [s]; 0: off
             "leader_heading_filter_s": rc.number("leader_heading_filter_s", 0.0, lo=0.0, hi=10.0),
+            # ... a tracker of the heading alone, or complementary with the leader's yaw rate
+            "leader_heading_filter_form": rc.string("leader_heading_filter_form", "tracker",
+                                                    choices=HEADING_FILTER_FORMS),
             # formation.py: the followers take the leader's acceleration through a filter [s]; 0: off
             "leader_accel_filter_s": rc.number("leader_accel_filter_s", 0.0, lo=0.0, hi=10.0),
             # formation.py: ... and the leader's velocity through a complementary filter [s]; 0: off

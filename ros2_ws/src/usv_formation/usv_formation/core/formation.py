@@ -103,18 +103,30 @@ class HeadingFilter:
     """The formation frame from a filtered leader heading (`controller.leader_heading_filter_s:
     T`, 0 = off).  A follower's slot, eq. (6), turns with the leader's heading, so every
     jitter d_psi of it moves the slot by L d_psi, and its rate r_l and acceleration r_l'
-    (eq. 6's derivatives) carry that jitter differentiated.  Here psi_l goes through a
-    second-order tracking filter of bandwidth w = 1 / T,
+    (eq. 6's derivatives) carry that jitter differentiated.  psi_f, r_f, r_f' replace
+    psi_l, r_l, r_l'.  Two forms (`controller.leader_heading_filter_form`), w = 1 / T,
+    e = wrap(psi_l - psi_f):
 
-        e = wrap(psi_l - psi_f),   psi_f' = r_f + 2 w e,   r_f' = w^2 e
+    * `tracker`: a critically damped second-order tracking filter of psi_l alone,
+          psi_f' = r_f + 2 w e,   r_f' = w^2 e
+      (type 2: a steady turn passes with no lag), and eq. (21)'s first-order filter of r_f
+      gives r_f'.  Its transfer function (2 w s + w^2) / (s + w)^2 has a zero, so a turn's
+      start (a step of the leader's rate) overshoots, and the overshoot dies as
+      (1 + w t) e^(-w t): slowly when T is long.
+    * `complementary`: the leader's own yaw rate carries the turn and its heading corrects
+      the integral,
+          psi_f' = r_l + w e,
+      and eq. (21)'s filter of r_l (time constant T) gives r_f and r_f'.  When r_l is the
+      rate of psi_l (the leader's estimator gives both), psi_f follows psi_l with no lag
+      and no overshoot, however the leader turns; heading jitter faster than w is smoothed,
+      and the rate's noise enters integrated.
 
-    (critically damped; type 2, so a steady turn passes with no lag), and a first-order
-    filter of r_f (filters.py, eq. 21's) gives r_f'.  psi_f, r_f, r_f' replace psi_l, r_l,
-    r_l'.  Jitter faster than w is smoothed; the leader's own yaw oscillations slower than
-    w pass."""
+    Either way, jitter faster than w is smoothed; the leader's own yaw oscillations slower
+    than w pass."""
 
-    def __init__(self, T: float, dt: float):
+    def __init__(self, T: float, dt: float, form: str = "tracker"):
         self.w, self.dt = 1.0 / T, dt
+        self.complementary = form == "complementary"
         self.rate = FirstOrderFilter(T, dt)
         self.psi = self.r = None
 
@@ -123,6 +135,10 @@ class HeadingFilter:
             self.psi, self.r = leader.psi + 0.0, leader.r + 0.0
             self.rate.reset(leader.r)
         e = np.arctan2(np.sin(leader.psi - self.psi), np.cos(leader.psi - self.psi))
+        if self.complementary:
+            self.psi = self.psi + self.dt * (leader.r + self.w * e)
+            r_f, r_dot = self.rate(leader.r)
+            return leader._replace(psi=self.psi, r=r_f, r_dot=r_dot)
         self.psi = self.psi + self.dt * (self.r + 2.0 * self.w * e)
         self.r = self.r + self.dt * self.w * self.w * e
         _, r_dot = self.rate(self.r)
@@ -191,8 +207,8 @@ class FollowerControl:
         self.offset = vessel.offset
         self.controller = make_controller(scenario, vessel, lvtd, xp)
         self.yaw_accel_feedforward = scenario.controller["leader_yaw_accel_feedforward"]
-        T = scenario.controller["leader_heading_filter_s"]
-        self.heading_filter = HeadingFilter(T, scenario.control_period) if T > 0 else None
+        T, form = scenario.controller["leader_heading_filter_s"], scenario.controller["leader_heading_filter_form"]
+        self.heading_filter = HeadingFilter(T, scenario.control_period, form) if T > 0 else None
         T = scenario.controller["leader_accel_filter_s"]
         self.accel_filter = AccelFilter(T, scenario.control_period) if T > 0 else None
         T = scenario.controller["leader_velocity_filter_s"]
