@@ -23,7 +23,7 @@ def test_virtual_velocity_law_drives_kinematic_error_to_zero():
     x, y, psi = 8.0, -6.0, 0.7
     V = [0.5 * (x * x + y * y)]
     for _ in range(20000):
-        au, av, _ = ctrl._alpha_and_p((x, y, psi, 0.0, 0.0, 0.0), ref)
+        au, av, _, _ = ctrl._alpha_and_p((x, y, psi, 0.0, 0.0, 0.0), ref)
         W = math.sqrt(x * x + y * y + g.C)
         xd, yd = au * math.cos(psi) - av * math.sin(psi), au * math.sin(psi) + av * math.cos(psi)
         assert (xd, yd) == pytest.approx((-g.k1 * x / W, -g.k2 * y / W))
@@ -244,7 +244,7 @@ def test_soft_start_scales_the_position_feedback_and_takes_its_rate_into_p(n):
         ctrl.n_steps = k
         x, y = np.array([3.0, -2.0]) + R @ vel * (k * dt)
         ref = Reference(k * dt, 0.0, 1.0, 0.0, 0.0, 0.0)          # a point moving along x at 1 m/s
-        au, av, p = ctrl._alpha_and_p((x, y, psi, *vel, 0.0), ref)
+        au, av, p, _ = ctrl._alpha_and_p((x, y, psi, *vel, 0.0), ref)
         return R @ np.array([au, av]), p
 
     f = soft_start(n * dt, 2.0)[0]

@@ -194,7 +194,7 @@ class DSSMCController:
         self.int_ye = 0.0 * u
         self.tau_prev = (0.0 * u, 0.0 * u)
         self.n_steps = 0
-        alpha_u, _, p = self._alpha_and_p(state, ref)
+        alpha_u, _, p, _ = self._alpha_and_p(state, ref)
         self.filter_u.reset(alpha_u)     # X_u(0) = alpha_u(0), eq. (21)
         self.filter_p.reset(p)           # X_p(0) = p(0), eq. (29)
         v_dot0 = self._sway_acceleration(u, v, r, 0.0 * u)
@@ -211,13 +211,14 @@ class DSSMCController:
     def _integral_rates(self, xe, ye):
         """The rates of the position error's integrals (position_integral): x_e, y_e within
         position_integral_zone of the reference, 0 farther off (conditional integration, so
-        a start far off winds nothing up).  The integrals advance by them (step) and eq. (27)
-        takes them in."""
+        a start far off winds nothing up).  Evaluated once a step, in _alpha_and_p: eq. (27)
+        takes them in, and step advances the integrals by them."""
         near = self.xp.sqrt(xe * xe + ye * ye) < self.cfg.position_integral_zone
         return self.xp.where(near, xe, 0.0), self.xp.where(near, ye, 0.0)
 
     def _alpha_and_p(self, state, ref: Reference):
-        """Virtual velocities, eq. (18), and the intermediate quantity p, eq. (28) corrected."""
+        """Virtual velocities, eq. (18), the intermediate quantity p, eq. (28) corrected, and
+        the position integrals' rates (0 without position_integral)."""
         xp, g = self.xp, self.g
         x, y, psi, u, v, r = state
         c, s = xp.cos(psi), xp.sin(psi)
@@ -227,6 +228,7 @@ class DSSMCController:
         ki = self.cfg.position_integral
         reference = ki != 0.0 and self.cfg.position_integral_form == "reference"
         exact = ki != 0.0 and not reference
+        xe_rate = ye_rate = 0.0
         if ki != 0.0:
             xe_rate, ye_rate = self._integral_rates(xe, ye)        # in eq. (27) below
         if reference:
@@ -265,7 +267,7 @@ class DSSMCController:
             A_dot, B_dot = A_dot - ki * xe_rate, B_dot - ki * ye_rate
         # eq. (28): p = -A' sin(psi) + B' cos(psi)
         p = -A_dot * s + B_dot * c
-        return alpha_u, alpha_v, p
+        return alpha_u, alpha_v, p, (xe_rate, ye_rate)
 
     def step(self, state, ref: Reference):
         """One control period.  state = (x, y, psi, u, v, r) measured; returns (tau_u, tau_r).
@@ -280,7 +282,7 @@ class DSSMCController:
 
         # eq. (9): disturbance estimate from the observer state
         d_hat_u, d_hat_v, d_hat_r = self.observer.estimate(u, v, r)
-        alpha_u, alpha_v, p = self._alpha_and_p(state, ref)
+        alpha_u, alpha_v, p, (xe_rate, ye_rate) = self._alpha_and_p(state, ref)
         # eq. (14): position error (for the logged terms)
         xe, ye = x - ref.x, y - ref.y
 
@@ -332,7 +334,6 @@ class DSSMCController:
             self.int_ue = self.int_ue + dt * u_e
             self.int_ve = self.int_ve + dt * v_e
         if self.cfg.position_integral != 0.0:
-            xe_rate, ye_rate = self._integral_rates(xe, ye)
             self.int_xe = self.int_xe + dt * xe_rate
             self.int_ye = self.int_ye + dt * ye_rate
         self.n_steps += 1

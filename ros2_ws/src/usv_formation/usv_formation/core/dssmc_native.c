@@ -79,9 +79,9 @@ static void integral_rates(const double *c, double xe, double ye, double *xe_rat
     *ye_rate = near ? ye : 0.0;
 }
 
-/* dssmc.py _alpha_and_p: eq. (18) and eq. (28) corrected */
+/* dssmc.py _alpha_and_p: eq. (18), eq. (28) corrected, and the position integrals' rates */
 static void alpha_and_p(const double *c, const double *st, const double *s_, const double *ref,
-                        double *alpha_u, double *alpha_v, double *p)
+                        double *alpha_u, double *alpha_v, double *p, double *xe_rate, double *ye_rate)
 {
     double x = s_[0], y = s_[1], psi = s_[2], u = s_[3], v = s_[4];
     double cs = cos(psi), sn = sin(psi);
@@ -90,14 +90,15 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     double ki = c[POS_KI];
     int reference = ki != 0.0 && c[POS_REF_FORM] != 0.0;
     int exact = ki != 0.0 && !reference;
-    double xe_rate = 0.0, ye_rate = 0.0;                     /* the integrals' rates, in eq. (27) */
+    *xe_rate = 0.0;                                          /* the integrals' rates, in eq. (27) */
+    *ye_rate = 0.0;
     if (ki != 0.0)
-        integral_rates(c, xe, ye, &xe_rate, &ye_rate);
+        integral_rates(c, xe, ye, xe_rate, ye_rate);
     if (reference) {                                         /* position_integral, "reference" form */
         x_dot = x_dot - ki * st[INT_XE];
         y_dot = y_dot - ki * st[INT_YE];
-        x_ddot = x_ddot - ki * xe_rate;
-        y_ddot = y_ddot - ki * ye_rate;
+        x_ddot = x_ddot - ki * *xe_rate;
+        y_ddot = y_ddot - ki * *ye_rate;
     }
     double f, f_dot;                                         /* soft_start_s, not in the paper */
     soft_start(st[N_STEPS] * c[DT], c[SOFT_START_S], &f, &f_dot);
@@ -124,8 +125,8 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
         B_dot = B_dot - f_dot * c[K2] * ye / W;
     }
     if (exact) {
-        A_dot = A_dot - ki * xe_rate;
-        B_dot = B_dot - ki * ye_rate;
+        A_dot = A_dot - ki * *xe_rate;
+        B_dot = B_dot - ki * *ye_rate;
     }
     *p = -A_dot * sn + B_dot * cs;                           /* eq. (28) */
 }
@@ -147,8 +148,8 @@ static void start(const double *c, double *st, const double *s_, const double *r
     st[TAU_PREV_U] = 0.0 * u;
     st[TAU_PREV_R] = 0.0 * u;
     st[N_STEPS] = 0.0;
-    double alpha_u, alpha_v, p;
-    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p);
+    double alpha_u, alpha_v, p, xe_rate, ye_rate;
+    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p, &xe_rate, &ye_rate);
     st[XU] = alpha_u;                                        /* X_u(0) = alpha_u(0), eq. (21) */
     st[XU_DOT] = 0.0 * alpha_u;
     st[XP] = p;                                              /* X_p(0) = p(0), eq. (29) */
@@ -196,8 +197,8 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
         d_hat[i] = st[Z_U + i] + c[LD_U + i] * M[i] * vel[i];   /* eq. (9), line 1 */
     double d_hat_u = d_hat[0], d_hat_v = d_hat[1], d_hat_r = d_hat[2];
 
-    double alpha_u, alpha_v, p;
-    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p);
+    double alpha_u, alpha_v, p, xe_rate, ye_rate;                /* the rates: in eq. (27) and below */
+    alpha_and_p(c, st, s_, ref, &alpha_u, &alpha_v, &p, &xe_rate, &ye_rate);
     double xe = x - ref[0], ye = y - ref[1];                 /* eq. (14) */
 
     /* surge: eq. (21)-(22), (19), (24) */
@@ -259,8 +260,6 @@ void usv_dssmc_step(const double *c, double *st, const double *s_, const double 
         st[INT_VE] = st[INT_VE] + dt * v_e;
     }
     if (c[POS_KI] != 0.0) {                                  /* only near the reference */
-        double xe_rate, ye_rate;
-        integral_rates(c, xe, ye, &xe_rate, &ye_rate);
         st[INT_XE] = st[INT_XE] + dt * xe_rate;
         st[INT_YE] = st[INT_YE] + dt * ye_rate;
     }

@@ -118,8 +118,7 @@ class HeadingFilter:
           psi_f' = r_l + w e,
       and eq. (21)'s filter of r_l (time constant T) gives r_f and r_f'.  When r_l is the
       rate of psi_l (the leader's estimator gives both), psi_f follows psi_l with no lag
-      and no overshoot, however the leader turns; heading jitter faster than w is smoothed,
-      and the rate's noise enters integrated.
+      and no overshoot, however the leader turns; the rate's noise enters integrated.
 
     Either way, jitter faster than w is smoothed; the leader's own yaw oscillations slower
     than w pass."""
