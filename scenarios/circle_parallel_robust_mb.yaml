@@ -12,7 +12,8 @@
 #   scripts/levers.sh --robust _robust_mb --condition moving_base --band 1.0 --shipped-only
 # Without the RTK file's forward_only: a follower whose slot jumps with the leader's fixes
 # holds it better when it may back onto it (docs/robust.md measures both).
-# With the RTK file's yaw channel of the observer at 40 1/s, its soft start and its eta1.
+# With the RTK file's yaw channel of the observer at 40 1/s, its soft start, its eta1 and its
+# complementary heading filter.
 name: circle_parallel_robust_mb
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -30,7 +31,7 @@ model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22
 sensors: {preset: standalone, gnss: {moving_base: true}}
 controller: {observer_bandwidth: [10.0, 0.15, 40.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
              estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], estimator_gnss_std: 0.9,
-             leader_heading_filter_s: 0.776, sway_estimate_in_vdot: true, soft_start_s: 8.0}
+             leader_heading_filter_s: 3.0, leader_heading_filter_form: complementary, sway_estimate_in_vdot: true, soft_start_s: 12.0}
 vessels:
   - name: leader
     role: leader

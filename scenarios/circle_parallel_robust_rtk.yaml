@@ -4,7 +4,7 @@
 # (observer_bandwidth[1]: a current or wind turning with the vessel is slow, the sensors'
 # noise is not), the leader with gains of its own (a guidance constant C of 206
 # against the followers' 29), and the followers' formation frame from the leader's heading
-# through a 0.78 s tracking filter (formation.py).  Tuned from this file as it was at commit
+# through a filter (formation.py; the tuner's was a 0.78 s tracker).  Tuned from this file as it was at commit
 # b0b1993 with those two options set (observer_bandwidth[1] = 0.1), 111 trials x 12 runs, the
 # best trial rounded:
 #   scripts/tune.sh scenarios/circle_parallel_robust_rtk.yaml --condition rtk \
@@ -24,11 +24,15 @@
 # observer_bandwidth[2] = 40 1/s: the observer's (eq. 9) yaw channel four times the paper's 10 1/s,
 # which lags the 0.5 rad/s yaw disturbance by about 5 % of it; that lag swings the leader's
 # heading, and each slot 5 m away with it (set by hand from Monte Carlo probes; docs/robust.md).
-# soft_start_s = 8 s: k1, k2 of eq. (18) rise from 0 over the first 8 s, so the start 2 m off
+# soft_start_s: k1, k2 of eq. (18) rise from 0 over the first seconds, so the start 2 m off
 # does not kick the yaw moment to its limit and back; and eta1 = 1.0 1/s (the tuner's 0.304
 # was inside its range, 0.02-1): the surge loop's error decays 3.3 times faster, so a follower
 # outside the circle catches up with its slot sooner (both set by hand from Monte Carlo probes;
 # docs/robust.md, "A soft start and a stiffer surge loop").
+# The heading filter in its complementary form over 3.0 s (the leader's yaw rate carries its
+# turns and its yaw swing, where the 0.78 s tracker overshot them), and with it the soft
+# start over 12 s instead of 8 (set by hand from Monte Carlo probes; docs/robust.md, "A
+# complementary heading filter (case 1)").
 name: circle_parallel_robust_rtk
 duration: 200.0            # [s]
 control_period: 0.01       # [s] (not given in the paper)
@@ -45,8 +49,8 @@ disturbance:
 model: {m11: 25.8, m22: 33.8, m33: 2.76, d11: 12.0, d11_abs: 2.5, d22: 17.0, d22_abs: 4.5, d33: 0.5, d33_abs: 0.1}
 sensors: rtk
 controller: {observer_bandwidth: [10.0, 0.15, 40.0], lvtd_rr: 30.0, alpha_u_min: 0.1, anti_windup: false,
-             estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 0.776,
-             sway_estimate_in_vdot: true, soft_start_s: 8.0, forward_only: true,
+             estimator: ekf, estimator_disturbance_rate: [3.0, 0.1, 3.0], leader_heading_filter_s: 3.0, leader_heading_filter_form: complementary,
+             sway_estimate_in_vdot: true, soft_start_s: 12.0, forward_only: true,
              leader_position_integral: 0.03, position_integral_form: reference}
 vessels:
   - name: leader
