@@ -36,6 +36,35 @@ def test_simulate_writes_metrics_and_timeseries(repo, tmp_path):
     assert "follower_1" in r.stdout and "settle" in r.stdout
 
 
+def test_errors_at_prints_the_metrics_formation_error_at_those_times(repo, tmp_path):
+    """--errors-at: each vessel's formation error at the given times, the same numbers as the
+    true states in timeseries.csv give through eq. (6)'s slots; a time outside the run is one
+    line, exit 2, before the run."""
+    import numpy as np
+    src = (repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0")
+    scen = tmp_path / "short.yaml"
+    scen.write_text(src)
+    r = _run(repo, scen, "--out", tmp_path / "out", "--errors-at", 2, 12.5)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split("|")[1:-1] for line in r.stdout.splitlines() if line.startswith(("| 2 |", "| 12.5 |"))]
+    assert len(rows) == 2 and all(len(row) == 4 for row in rows)
+    ts = np.genfromtxt(tmp_path / "out" / "timeseries.csv", delimiter=",", names=True)
+    for row in rows:
+        k = int(round(float(row[0]) / 0.01))
+        x, y, psi = (ts[f"leader{c}"][k] for c in ("x", "y", "psi"))
+        for name, (L, theta), got in (("follower_1", (5.0, 5 * np.pi / 12), row[2]),
+                                      ("follower_2", (5.0, -5 * np.pi / 12), row[3])):
+            lx, ly = -L * np.cos(theta), L * np.sin(theta)          # the slot (L_x, L_y), eq. (6)
+            slot = (x + lx * np.cos(psi) - ly * np.sin(psi), y + lx * np.sin(psi) + ly * np.cos(psi))
+            assert abs(np.hypot(ts[f"{name}x"][k] - slot[0], ts[f"{name}y"][k] - slot[1]) - float(got)) < 1e-3
+        lead = np.hypot(x - ts["leaderx_d"][k], y - ts["leadery_d"][k])
+        assert abs(lead - float(row[1])) < 1e-3
+    r = _run(repo, scen, "--out", tmp_path / "o2", "--errors-at", 30)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == f"error: --errors-at: 30 s is outside the run of {scen} (0 to 19.99 s)"
+    assert not (tmp_path / "o2" / "metrics.json").exists()
+
+
 @pytest.mark.parametrize("content, expect", [
     ("name: x\n", "duration: missing"),
     ("!!python/object/apply:os.system ['echo hi']\n", "never loaded"),

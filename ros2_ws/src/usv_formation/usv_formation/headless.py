@@ -1,7 +1,10 @@
-"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html]`: the headless runner's command line.
+"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html] [--errors-at T ...]`: the headless
+runner's command line.
 
 Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table; with --html
-also DIR/report.html (report.py: metrics, zoomable figures, the scenario, the command).
+also DIR/report.html (report.py: metrics, zoomable figures, the scenario, the command); with
+--errors-at, each vessel's formation error (the metrics' own: a follower's distance to its
+slot on the leader's true pose, the leader's to its reference point) at those times.
 Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged.
 """
 from __future__ import annotations
@@ -13,9 +16,11 @@ import time
 from usv_sim.core.plant import DivergenceError
 from usv_formation.scenario import ScenarioError, load_scenario
 
-from usv_sim.core.metrics import summary_table, write_metrics
+import numpy as np
+
+from usv_sim.core.metrics import formation_errors, summary_table, write_metrics
 from .cli import out_folder
-from .core.runner import run_headless, write_timeseries_csv
+from .core.runner import SERIES, run_headless, write_timeseries_csv
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,11 +33,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="output folder (default: runs/<scenario>[_nolvtd]_headless)")
     ap.add_argument("--quiet", action="store_true", help="print only the summary table")
     ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
+    ap.add_argument("--errors-at", type=float, nargs="+", metavar="T", default=(),
+                    help="also print every vessel's formation error [m] at these times [s]")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    last = (scenario.steps - 1) * scenario.control_period
+    outside = [t for t in args.errors_at if not 0.0 <= t <= last]
+    if outside:
+        print(f"error: --errors-at: {outside[0]:g} s is outside the run of {args.scenario} (0 to {last:g} s)",
+              file=sys.stderr)
         return 2
     lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
     out = out_folder(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_headless")
@@ -51,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     write_metrics(result.metrics, out / "metrics.json")
     write_timeseries_csv(result, out / "timeseries.csv")
     print(summary_table(result.metrics))
+    if args.errors_at:
+        print(errors_table(result, args.errors_at))
     if args.html:
         from pathlib import Path
         from .report import command_line, run_report, traces_of_result
@@ -62,6 +77,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{scenario.duration:g} s simulated in {wall:.2f} s wall "
               f"({scenario.duration / wall:.0f}x real time); wrote {out}/metrics.json, {out}/timeseries.csv")
     return 0
+
+
+def errors_table(result, times) -> str:
+    """A Markdown table: each vessel's formation error [m] at each of `times` (the control
+    period nearest to it), as metrics.py's formation_errors measures it."""
+    sc = result.scenario
+    k = [min(int(round(t / sc.control_period)), len(result.t) - 1) for t in times]
+    xd = SERIES.index("x_d")
+    err = formation_errors(result.series[k, :, :6], np.array(sc.offsets), result.series[k, 0, xd:xd + 2])
+    names = [v.name for v in sc.vessels]
+    lines = ["| t [s] | " + " | ".join(f"{n} [m]" for n in names) + " |", "|---" * (len(names) + 1) + "|"]
+    lines += [f"| {result.t[i]:g} | " + " | ".join(f"{e:.3f}" for e in row) + " |" for i, row in zip(k, err)]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
