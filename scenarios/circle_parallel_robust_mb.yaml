@@ -11,7 +11,8 @@
 # smooth leader (set by hand from Monte Carlo probes; docs/robust.md has the measurements):
 #   scripts/levers.sh --robust _robust_mb --condition moving_base --band 1.0 --shipped-only
 # Without the RTK file's forward_only: a follower whose slot jumps with the leader's fixes
-# holds it better when it may back onto it (docs/robust.md measures both).
+# may back onto it (on a moving base the _rtk file holds its followers within 1 m after 60 s
+# in 100 of 100 runs without the floor, 96 with it; this file in 100 either way; docs/robust.md).
 # With the RTK file's yaw channel of the observer at 40 1/s, its soft start, its eta1 and its
 # complementary heading filter.
 name: circle_parallel_robust_mb

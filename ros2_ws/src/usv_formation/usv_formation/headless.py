@@ -13,10 +13,10 @@ import argparse
 import sys
 import time
 
+import numpy as np
+
 from usv_sim.core.plant import DivergenceError
 from usv_formation.scenario import ScenarioError, load_scenario
-
-import numpy as np
 
 from usv_sim.core.metrics import formation_errors, summary_table, write_metrics
 from .cli import out_folder

@@ -127,7 +127,7 @@ class HeadingFilter:
         self.w, self.dt = 1.0 / T, dt
         self.complementary = form == "complementary"
         self.rate = FirstOrderFilter(T, dt)
-        self.psi = self.r = None
+        self.psi = self.r = None          # psi_f; r_f, the tracker's own state (unused when complementary)
 
     def __call__(self, leader: LeaderState) -> LeaderState:
         if self.psi is None:
