@@ -11,8 +11,8 @@
 # smooth leader (set by hand from Monte Carlo probes; docs/robust.md has the measurements):
 #   scripts/levers.sh --robust _robust_mb --condition moving_base --band 1.0 --shipped-only
 # Without the RTK file's forward_only: a follower whose slot jumps with the leader's fixes
-# may back onto it (on a moving base the _rtk file holds its followers within 1 m after 60 s
-# in 100 of 100 runs without the floor, 96 with it; this file in 100 either way; docs/robust.md).
+# may back onto it (on a moving base the _rtk file and this one hold their followers within
+# 1 m after 60 s in 100 of 100 runs with the floor and without it; docs/robust.md).
 # With the RTK file's yaw channel of the observer at 40 1/s, its soft start, its eta1 and its
 # complementary heading filter.
 name: circle_parallel_robust_mb
@@ -38,19 +38,19 @@ vessels:
     role: leader
     initial: {x: -5.0, y: -25.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 1.0, k2: 1.0, T1: 0.1, T2: 0.406, lambda1: 0.0001, lambda2: 30.1, lambda3: 0.345,
-            eta1: 1.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 206.0}
+            eta1: 2.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 206.0}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 150.0, dtau_r_max: 100.0}
   - name: follower_1
     role: follower
     offset: {L: 5.0, theta: pi/2}
     initial: {x: -6.0, y: -22.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
-            eta1: 1.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 29.2}
+            eta1: 2.0, eta2: 0.339, eps1: 0.010, eps2: 0.010, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 20.0, dtau_u_max: 300.0, dtau_r_max: 200.0}
   - name: follower_2
     role: follower
     offset: {L: 5.0, theta: -pi/2}
     initial: {x: -6.0, y: -32.0, psi: 0.0, u: 0.0, v: 0.0, r: 0.0}
     gains: {k1: 7.20, k2: 8.43, T1: 0.1, T2: 0.438, lambda1: 0.0001, lambda2: 27.5, lambda3: 0.712,
-            eta1: 1.0, eta2: 0.339, eps1: 0.016, eps2: 0.016, C: 29.2}
+            eta1: 2.0, eta2: 0.339, eps1: 0.016, eps2: 0.016, C: 29.2}
     limits: {tau_u_max: 30.0, tau_r_max: 15.0, dtau_u_max: 150.0, dtau_r_max: 100.0}

@@ -65,6 +65,35 @@ def test_errors_at_prints_the_metrics_formation_error_at_those_times(repo, tmp_p
     assert not (tmp_path / "o2" / "metrics.json").exists()
 
 
+def test_effort_until_prints_the_commands_total_variation_from_the_start(repo, tmp_path):
+    """--effort-until T: each vessel's sum of |delta tau_u| and |delta tau_r| over the periods
+    from 0 to T, the same as timeseries.csv gives, and over the whole run the metrics' own
+    tau_r_total_variation; a time outside the run is one line, exit 2, before the run."""
+    import numpy as np
+    src = (repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0")
+    scen = tmp_path / "short.yaml"
+    scen.write_text(src)
+    got = {}
+    for until in (1.0, 19.99):
+        r = _run(repo, scen, "--out", tmp_path / "out", "--effort-until", until)
+        assert r.returncode == 0, r.stderr
+        rows = [line.split("|")[1:-1] for line in r.stdout.splitlines()
+                if line.startswith(("| leader |", "| follower_1 |", "| follower_2 |"))]
+        got[until] = {name.strip(): (float(u), float(t)) for name, u, t in rows}
+        assert list(got[until]) == ["leader", "follower_1", "follower_2"]
+    ts = np.genfromtxt(tmp_path / "out" / "timeseries.csv", delimiter=",", names=True)
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())["vessels"]
+    for name, (tv_u, tv_r) in got[1.0].items():
+        assert tv_u == pytest.approx(np.abs(np.diff(ts[f"{name}tau_u"][:101])).sum(), abs=0.06)
+        assert tv_r == pytest.approx(np.abs(np.diff(ts[f"{name}tau_r"][:101])).sum(), abs=0.06)
+        assert got[19.99][name][1] == pytest.approx(metrics[name]["tau_r_total_variation"], abs=0.06)
+        assert got[19.99][name][1] > tv_r
+    r = _run(repo, scen, "--out", tmp_path / "o2", "--effort-until", 0)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == f"error: --effort-until: 0 s is outside the run of {scen} (above 0, up to 19.99 s)"
+    assert not (tmp_path / "o2" / "metrics.json").exists()
+
+
 @pytest.mark.parametrize("content, expect", [
     ("name: x\n", "duration: missing"),
     ("!!python/object/apply:os.system ['echo hi']\n", "never loaded"),

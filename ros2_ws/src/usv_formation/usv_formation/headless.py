@@ -1,10 +1,11 @@
-"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html] [--errors-at T ...]`: the headless
-runner's command line.
+"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html] [--errors-at T ...] [--effort-until T]`:
+the headless runner's command line.
 
 Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table; with --html
 also DIR/report.html (report.py: metrics, zoomable figures, the scenario, the command); with
 --errors-at, each vessel's formation error (the metrics' own: a follower's distance to its
-slot on the leader's true pose, the leader's to its reference point) at those times.
+slot on the leader's true pose, the leader's to its reference point) at those times; with
+--effort-until, each vessel's total variation of tau_u and tau_r from the start to that time.
 Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged.
 """
 from __future__ import annotations
@@ -35,6 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--html", action="store_true", help="also write DIR/report.html (self-contained)")
     ap.add_argument("--errors-at", type=float, nargs="+", metavar="T", default=(),
                     help="also print every vessel's formation error [m] at these times [s]")
+    ap.add_argument("--effort-until", type=float, metavar="T", default=None,
+                    help="also print every vessel's total variation of tau_u and tau_r from 0 to T [s]")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -46,6 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     if outside:
         print(f"error: --errors-at: {outside[0]:g} s is outside the run of {args.scenario} (0 to {last:g} s)",
               file=sys.stderr)
+        return 2
+    if args.effort_until is not None and not 0.0 < args.effort_until <= last:
+        print(f"error: --effort-until: {args.effort_until:g} s is outside the run of {args.scenario} "
+              f"(above 0, up to {last:g} s)", file=sys.stderr)
         return 2
     lvtd = scenario.lvtd if args.lvtd is None else args.lvtd
     out = out_folder(args.out or f"runs/{scenario.name}{'' if lvtd else '_nolvtd'}_headless")
@@ -66,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     print(summary_table(result.metrics))
     if args.errors_at:
         print(errors_table(result, args.errors_at))
+    if args.effort_until is not None:
+        print(effort_table(result, args.effort_until))
     if args.html:
         from pathlib import Path
         from .report import command_line, run_report, traces_of_result
@@ -89,6 +98,19 @@ def errors_table(result, times) -> str:
     names = [v.name for v in sc.vessels]
     lines = ["| t [s] | " + " | ".join(f"{n} [m]" for n in names) + " |", "|---" * (len(names) + 1) + "|"]
     lines += [f"| {result.t[i]:g} | " + " | ".join(f"{e:.3f}" for e in row) + " |" for i, row in zip(k, err)]
+    return "\n".join(lines)
+
+
+def effort_table(result, until: float) -> str:
+    """A Markdown table: each vessel's total variation of its commands, sum |tau(k+1) - tau(k)|
+    over the control periods from 0 to `until` (the period nearest to it), as metrics.py's
+    tau_r_total_variation sums it over the whole run."""
+    sc = result.scenario
+    k = min(int(round(until / sc.control_period)), len(result.t) - 1)
+    cols = [SERIES.index("tau_u"), SERIES.index("tau_r")]
+    tv = np.abs(np.diff(result.series[:k + 1, :, cols], axis=0)).sum(axis=0)
+    lines = [f"| vessel | TV(tau_u) from 0 to {result.t[k]:g} s [N] | TV(tau_r) [N m] |", "|---|---|---|"]
+    lines += [f"| {v.name} | {u:.1f} | {r:.1f} |" for v, (u, r) in zip(sc.vessels, tv)]
     return "\n".join(lines)
 
 
