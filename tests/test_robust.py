@@ -83,6 +83,18 @@ def test_the_lever_table_has_a_row_per_lever(tmp_path):
         assert 0.0 <= r["mc_converged"] <= 1.0 and r["rms_max_m"] > 0
 
 
+@pytest.mark.unit
+def test_a_with_row_of_a_form_names_the_form_it_tries():
+    """A lever row switched off names what the file has; a --with row of a form key sets
+    another form, so its words must not name the file's (`with the complementary form ...
+    (leader_heading_filter_form: "tracker")` read as the opposite of what ran)."""
+    assert levers.lever_name("leader_heading_filter_form") == "the complementary form of the heading filter"
+    assert levers.lever_name("leader_heading_filter_form", tried=True) == "the heading filter in another form"
+    assert levers.lever_name("position_integral_form", tried=True) == "the leader's integral in another form"
+    assert levers.lever_name("soft_start_s", tried=True) == levers.lever_name("soft_start_s")
+    assert levers.lever_name("gains.eta1", tried=True) == "every vessel's gain eta1"
+
+
 def test_shipped_only_in_another_condition_and_band(tmp_path, capsys):
     out = tmp_path / "o"
     assert levers.main(["--runs", "1", "--cases", "straight_triangle", "--workers", "1", "--condition", "standalone",

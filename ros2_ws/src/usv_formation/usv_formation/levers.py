@@ -59,11 +59,17 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "soft_start_s": "the soft start of the position gains"}
 
 
-def lever_name(key: str) -> str:
-    """A row's words for a controller key, or for a `gains.NAME` key (--with)."""
+# a --with row's words for a key whose LEVER_NAMES words name one of its values
+WITH_NAMES = {"leader_heading_filter_form": "the heading filter in another form",
+              "position_integral_form": "the leader's integral in another form"}
+
+
+def lever_name(key: str, tried: bool = False) -> str:
+    """A row's words for a controller key, or for a `gains.NAME` key (--with); `tried`: the
+    words of a --with row, which sets the key to a value of its own."""
     if key.startswith("gains."):
         return f"every vessel's gain {key[len('gains.'):]}"
-    return LEVER_NAMES.get(key, key)
+    return (tried and WITH_NAMES.get(key)) or LEVER_NAMES.get(key, key)
 
 
 # options measured on top of the robust configuration and not kept (docs/robust.md says why)
@@ -258,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
         off = [(k, v) for k, v in ({} if args.shipped_only else TRIED).items()
                if not robust.get("controller", {}).get(k)]                # options the file leaves off
         for key, value in off + tried:
-            rows[f"with {lever_name(key)} ({key}: {json.dumps(value)}), tried, not kept"] = \
+            rows[f"with {lever_name(key, tried=True)} ({key}: {json.dumps(value)}), tried, not kept"] = \
                 with_controller(robust, key, value)
         rows["the paper's configuration"] = paper
         for label, data in rows.items():
