@@ -3,10 +3,18 @@ import json
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ERRORS = {"settled", "settling_time_s", "steady_rms_error_m", "steady_max_error_m", "final_error_m"}
 KEYS = ERRORS | {f"formation_{k}" for k in ERRORS} | {"max_abs_tau_u", "max_abs_tau_r", "tau_r_total_variation", "role"}
+
+
+def _short_case_2(repo, tmp_path):
+    """scenarios/straight_triangle.yaml cut to 20 s, written to tmp_path/short.yaml."""
+    scen = tmp_path / "short.yaml"
+    scen.write_text((repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0"))
+    return scen
 
 
 def _run(repo, *args):
@@ -15,9 +23,7 @@ def _run(repo, *args):
 
 
 def test_simulate_writes_metrics_and_timeseries(repo, tmp_path):
-    src = (repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0")
-    scen = tmp_path / "short.yaml"
-    scen.write_text(src)
+    scen = _short_case_2(repo, tmp_path)
     r = _run(repo, scen, "--no-lvtd", "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
@@ -40,10 +46,7 @@ def test_errors_at_prints_the_metrics_formation_error_at_those_times(repo, tmp_p
     """--errors-at: each vessel's formation error at the given times, the same numbers as the
     true states in timeseries.csv give through eq. (6)'s slots; a time outside the run is one
     line, exit 2, before the run."""
-    import numpy as np
-    src = (repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0")
-    scen = tmp_path / "short.yaml"
-    scen.write_text(src)
+    scen = _short_case_2(repo, tmp_path)
     r = _run(repo, scen, "--out", tmp_path / "out", "--errors-at", 2, 12.5)
     assert r.returncode == 0, r.stderr
     rows = [line.split("|")[1:-1] for line in r.stdout.splitlines() if line.startswith(("| 2 |", "| 12.5 |"))]
@@ -69,10 +72,7 @@ def test_effort_until_prints_the_commands_total_variation_from_the_start(repo, t
     """--effort-until T: each vessel's sum of |delta tau_u| and |delta tau_r| over the periods
     from 0 to T, the same as timeseries.csv gives, and over the whole run the metrics' own
     tau_r_total_variation; a time outside the run is one line, exit 2, before the run."""
-    import numpy as np
-    src = (repo / "scenarios" / "straight_triangle.yaml").read_text().replace("duration: 200.0", "duration: 20.0")
-    scen = tmp_path / "short.yaml"
-    scen.write_text(src)
+    scen = _short_case_2(repo, tmp_path)
     got = {}
     for until in (1.0, 19.99):
         r = _run(repo, scen, "--out", tmp_path / "out", "--effort-until", until)

@@ -88,11 +88,16 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _period(result, t: float) -> int:
+    """The index of the control period nearest to time `t` [s] (the last one at most)."""
+    return min(int(round(t / result.scenario.control_period)), len(result.t) - 1)
+
+
 def errors_table(result, times) -> str:
     """A Markdown table: each vessel's formation error [m] at each of `times` (the control
     period nearest to it), as metrics.py's formation_errors measures it."""
     sc = result.scenario
-    k = [min(int(round(t / sc.control_period)), len(result.t) - 1) for t in times]
+    k = [_period(result, t) for t in times]
     xd = SERIES.index("x_d")
     err = formation_errors(result.series[k, :, :6], np.array(sc.offsets), result.series[k, 0, xd:xd + 2])
     names = [v.name for v in sc.vessels]
@@ -106,7 +111,7 @@ def effort_table(result, until: float) -> str:
     over the control periods from 0 to `until` (the period nearest to it), as metrics.py's
     tau_r_total_variation sums it over the whole run."""
     sc = result.scenario
-    k = min(int(round(until / sc.control_period)), len(result.t) - 1)
+    k = _period(result, until)
     cols = [SERIES.index("tau_u"), SERIES.index("tau_r")]
     tv = np.abs(np.diff(result.series[:k + 1, :, cols], axis=0)).sum(axis=0)
     lines = [f"| vessel | TV(tau_u) from 0 to {result.t[k]:g} s [N] | TV(tau_r) [N m] |", "|---|---|---|"]
