@@ -87,10 +87,12 @@ def test_the_lever_table_has_a_row_per_lever(tmp_path):
 def test_a_with_row_of_a_form_names_the_form_it_tries():
     """A lever row switched off names what the file has; a --with row of a form key sets
     another form, so its words must not name the file's (`with the complementary form ...
-    (leader_heading_filter_form: "tracker")` read as the opposite of what ran)."""
+    (leader_heading_filter_form: "tracker")` read as the opposite of what ran); so must a
+    --with row of the EKF's rates, whose words name the slow sway rate the files set."""
     assert levers.lever_name("leader_heading_filter_form") == "the complementary form of the heading filter"
     assert levers.lever_name("leader_heading_filter_form", tried=True) == "the heading filter in another form"
     assert levers.lever_name("position_integral_form", tried=True) == "the leader's integral in another form"
+    assert levers.lever_name("estimator_disturbance_rate", tried=True) == "the EKF's disturbance rates"
     assert levers.lever_name("soft_start_s", tried=True) == levers.lever_name("soft_start_s")
     assert levers.lever_name("gains.eta1", tried=True) == "every vessel's gain eta1"
 
@@ -197,7 +199,7 @@ def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_pat
 
 
 def test_forward_only_keeps_case_2s_followers_from_sailing_astern(repo, tmp_path, capsys):
-    """Seed 8 of montecarlo.sh's draws on case 2's RTK file: as shipped (forward_only) neither
+    """Seed 1 of montecarlo.sh's draws on case 2's RTK file: as shipped (forward_only) neither
     follower sails astern; without forward_only follower 2 backs onto its slot and sails
     astern, heading flipped, to the end of the run (montecarlo.sh counts it)."""
     import dataclasses
@@ -214,12 +216,12 @@ def test_forward_only_keeps_case_2s_followers_from_sailing_astern(repo, tmp_path
     backward = tmp_path / "backward.yaml"
     backward.write_text(yaml.safe_dump(levers.with_controller(shipped, "forward_only", False)))
     out = tmp_path / "mc"
-    assert montecarlo.main([str(backward), "--runs", "1", "--seed", "8", "--workers", "1", "--out", str(out)]) == 0
+    assert montecarlo.main([str(backward), "--runs", "1", "--seed", "1", "--workers", "1", "--out", str(out)]) == 0
     astern = json.loads((out / "summary.json").read_text())["astern"]
     assert astern == {"runs": 1, "by_vessel": {"leader": 0, "follower_1": 0, "follower_2": 1}}
     assert "astern: 1 run(s) with a vessel sailing astern" in capsys.readouterr().out
     run = run_headless(dataclasses.replace(
-        parse_scenario(montecarlo.merged(shipped, montecarlo.DEFAULT_DRAWS), str(path)), seed=8))
+        parse_scenario(montecarlo.merged(shipped, montecarlo.DEFAULT_DRAWS), str(path)), seed=1))
     steady = slice(-int(50.0 / run.scenario.control_period), None)
     assert all(np.all(run.column(f, "u")[steady] > 0.0) for f in ("follower_1", "follower_2"))
 

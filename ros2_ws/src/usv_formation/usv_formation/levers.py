@@ -59,9 +59,11 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "soft_start_s": "the soft start of the position gains"}
 
 
-# a --with row's words for a key whose LEVER_NAMES words name one of its values
+# a --with row's words for a key whose LEVER_NAMES words name one of its values (a --with
+# row sets a value of its own, which may be the default, the value those words are not)
 WITH_NAMES = {"leader_heading_filter_form": "the heading filter in another form",
-              "position_integral_form": "the leader's integral in another form"}
+              "position_integral_form": "the leader's integral in another form",
+              "estimator_disturbance_rate": "the EKF's disturbance rates"}
 
 
 def lever_name(key: str, tried: bool = False) -> str:
