@@ -210,18 +210,19 @@ def test_forward_only_keeps_case_2s_followers_from_sailing_astern(repo, tmp_path
     from usv_formation import montecarlo
     from usv_formation.core.runner import run_headless
     from usv_formation.scenario import parse_scenario
+    seed = 1                # one of the draws in which follower 2 backs onto its slot without the floor
     path = repo / "scenarios" / "straight_triangle_robust_rtk.yaml"
     shipped = read_scenario_data(path)
     assert load_scenario(path).controller["forward_only"] is True
     backward = tmp_path / "backward.yaml"
     backward.write_text(yaml.safe_dump(levers.with_controller(shipped, "forward_only", False)))
     out = tmp_path / "mc"
-    assert montecarlo.main([str(backward), "--runs", "1", "--seed", "1", "--workers", "1", "--out", str(out)]) == 0
+    assert montecarlo.main([str(backward), "--runs", "1", "--seed", str(seed), "--workers", "1", "--out", str(out)]) == 0
     astern = json.loads((out / "summary.json").read_text())["astern"]
     assert astern == {"runs": 1, "by_vessel": {"leader": 0, "follower_1": 0, "follower_2": 1}}
     assert "astern: 1 run(s) with a vessel sailing astern" in capsys.readouterr().out
     run = run_headless(dataclasses.replace(
-        parse_scenario(montecarlo.merged(shipped, montecarlo.DEFAULT_DRAWS), str(path)), seed=1))
+        parse_scenario(montecarlo.merged(shipped, montecarlo.DEFAULT_DRAWS), str(path)), seed=seed))
     steady = slice(-int(50.0 / run.scenario.control_period), None)
     assert all(np.all(run.column(f, "u")[steady] > 0.0) for f in ("follower_1", "follower_2"))
 
