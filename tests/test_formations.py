@@ -34,6 +34,26 @@ def test_with_sets_a_controller_option_on_both_paths(tmp_path):
         assert load_scenario(out / "scenarios" / f"{name}.yaml").controller["lvtd_rr"] == 21.5
 
 
+def test_the_formation_leader_has_gentler_guidance_unless_base_leader(tmp_path):
+    """Every generated formation's leader takes FORMATION_LEADER_GAINS (its followers keep the
+    robust file's gains); --with leader.gains.NAME comes after them; --base-leader keeps the
+    file's leader."""
+    robust = read_scenario_data(formations.robust_file("_robust_rtk"))
+    common = ["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "circle", "wide", "--duration", "2",
+              "--condition", "plant_error", "--workers", "1"]
+    out = tmp_path / "f"
+    assert formations.main(common + ["--with", "leader.gains.C=900", "--out", str(out)]) == 0
+    for name in ("circle_line2", "wide_line2"):
+        s = load_scenario(out / "scenarios" / f"{name}.yaml")
+        assert s.leader.gains == {**robust["vessels"][0]["gains"], **formations.FORMATION_LEADER_GAINS, "C": 900.0}
+        assert all(f.gains == robust["vessels"][1]["gains"] for f in s.followers)
+    assert json.loads((out / "formations.json").read_text())["leader_gains"] == formations.FORMATION_LEADER_GAINS
+    out = tmp_path / "b"
+    assert formations.main(common + ["--base-leader", "--out", str(out)]) == 0
+    for name in ("circle_line2", "wide_line2"):
+        assert load_scenario(out / "scenarios" / f"{name}.yaml").leader.gains == robust["vessels"][0]["gains"]
+
+
 @pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),
                                           (["--followers", "0"], "--followers must be in 1..500"),
                                           (["--duration", "-1", "--followers", "1", "--paths", "circle"], "duration"),

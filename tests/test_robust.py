@@ -95,6 +95,21 @@ def test_a_with_row_of_a_form_names_the_form_it_tries():
     assert levers.lever_name("estimator_disturbance_rate", tried=True) == "the EKF's disturbance rates"
     assert levers.lever_name("soft_start_s", tried=True) == levers.lever_name("soft_start_s")
     assert levers.lever_name("gains.eta1", tried=True) == "every vessel's gain eta1"
+    assert levers.lever_name("leader.gains.C", tried=True) == "the leader's gain C"
+    assert levers.lever_name("followers.gains.k1", tried=True) == "every follower's gain k1"
+
+
+@pytest.mark.unit
+def test_a_gain_key_sets_the_gain_of_the_vessels_it_names(circle_path):
+    """--with gains.NAME: every vessel's; leader.gains.NAME: the leader's alone;
+    followers.gains.NAME: every follower's; any other key: a controller option."""
+    data = read_scenario_data(circle_path)
+    C = [v["gains"]["C"] for v in data["vessels"]]
+    assert [v["gains"]["C"] for v in levers.with_controller(data, "gains.C", 50.0)["vessels"]] == [50.0] * 3
+    assert [v["gains"]["C"] for v in levers.with_controller(data, "leader.gains.C", 50.0)["vessels"]] == [50.0] + C[1:]
+    assert [v["gains"]["C"] for v in levers.with_controller(data, "followers.gains.C", 50.0)["vessels"]] == C[:1] + [50.0] * 2
+    assert levers.with_controller(data, "lvtd_rr", 21.5)["controller"]["lvtd_rr"] == 21.5
+    assert [v["gains"]["C"] for v in data["vessels"]] == C         # the data given is not changed
 
 
 def test_shipped_only_in_another_condition_and_band(tmp_path, capsys):

@@ -1,13 +1,15 @@
 """`scripts/formations.sh [--runs N] [--condition C] [--followers 5 10 20] [--shapes v line]
-[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--with KEY=VALUE]
-[--workers W] [--out DIR]`: the robust configuration on larger formations (docs/robust.md's
-targets; `--with`: one of its controller options set otherwise).
+[--paths circle wide] [--spacing M] [--duration S] [--robust SUFFIX] [--base-leader]
+[--with KEY=VALUE] [--workers W] [--out DIR]`: the robust configuration on larger
+formations (docs/robust.md's targets; `--with`: one of its controller options or gains set
+otherwise).
 
 For each path, shape and size it generates the formation (generate.py: one leader, N
 followers in a V or line abreast, `--spacing` between neighbouring slots) from a robust
 configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK sensing, or
 `--robust _robust`: circle_parallel_robust.yaml; its controller, and its leader's and first
-follower's gains and limits):
+follower's gains and limits), the leader with gentler guidance gains (FORMATION_LEADER_GAINS
+below; `--base-leader`: the file's own):
   circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
   wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
           duration, with the robust file's controller options, sensors, gains and limits.
@@ -40,6 +42,14 @@ from .montecarlo import CONDITIONS, merged, run_seeds
 from .scenario import ScenarioError, parse_scenario, read_scenario_data
 
 SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
+
+
+# The leader of a generated formation: gentler guidance than case 1's file gives it (eq. (18):
+# near its path, k / sqrt(C) = 3 / sqrt(800) = 0.11 1/s against that file's 0.47 and 0.35 1/s
+# for k1 and k2), so its heading swings less with its sensors' noise; a slot L metres from the
+# leader moves by L times that swing, which the outer followers cannot follow (docs/robust.md,
+# "Larger formations").  `--base-leader` keeps the robust file's own leader gains.
+FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0}
 
 
 def robust_file(suffix: str) -> Path:
@@ -112,8 +122,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="each run's duration [s] (default: the path's)")
     ap.add_argument("--robust", choices=ROBUST_SUFFIXES, default="_robust_rtk",
                     help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
+    ap.add_argument("--base-leader", action="store_true",
+                    help="the leader with the robust file's gains (default: FORMATION_LEADER_GAINS, gentler guidance)")
     ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
-                    help="the robust file with controller.KEY set to VALUE (YAML); repeatable")
+                    help="the robust file with controller.KEY set to VALUE (YAML), or a gain: gains.NAME (every "
+                         "vessel's), leader.gains.NAME, followers.gains.NAME; after the formation leader's gains; "
+                         "repeatable")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/formations")
     args = ap.parse_args(argv)
@@ -133,10 +147,11 @@ def main(argv: list[str] | None = None) -> int:
     (out / "scenarios").mkdir(exist_ok=True)
     robust = read_scenario_data(source)
     bases = {"circle": source}
-    for key, value in tried:
+    leader = [] if args.base_leader else [(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
+    for key, value in leader + tried:
         robust = with_controller(robust, key, value)
-    if tried:                                      # the circle's base: the file with them
-        bases["circle"] = out / "scenarios" / f"{source.stem}_with.yaml"
+    if leader or tried:                            # the circle's base: the file with them
+        bases["circle"] = out / "scenarios" / f"{source.stem}_formation.yaml"
         bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
     if "wide" in args.paths:
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
@@ -171,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v     # noqa: E731  (JSON: null)
     (out / "formations.json").write_text(json.dumps(
         {"runs": args.runs, "condition": args.condition, "robust": args.robust, "spacing_m": args.spacing,
+         "leader_gains": {} if args.base_leader else FORMATION_LEADER_GAINS, "with": dict(tried),
          "table": [{k: finite(v) for k, v in row.items()} for row in table]}, indent=2) + "\n")
     print(f"\n{args.runs} Monte Carlo runs per row, condition {args.condition}; wrote {out}/formations.json")
     return 0

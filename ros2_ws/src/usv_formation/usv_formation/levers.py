@@ -59,6 +59,9 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "soft_start_s": "the soft start of the position gains"}
 
 
+# a --with key that sets a gain, and whose gain it sets
+GAIN_SCOPES = {"gains.": "every vessel's", "leader.gains.": "the leader's", "followers.gains.": "every follower's"}
+
 # a --with row's words for a key whose LEVER_NAMES words name one of its values (a --with
 # row sets a value of its own, which may be the default, the value those words are not)
 WITH_NAMES = {"leader_heading_filter_form": "the heading filter in another form",
@@ -67,10 +70,11 @@ WITH_NAMES = {"leader_heading_filter_form": "the heading filter in another form"
 
 
 def lever_name(key: str, tried: bool = False) -> str:
-    """A row's words for a controller key, or for a `gains.NAME` key (--with); `tried`: the
+    """A row's words for a controller key, or for a gain key (GAIN_SCOPES, --with); `tried`: the
     words of a --with row, which sets the key to a value of its own."""
-    if key.startswith("gains."):
-        return f"every vessel's gain {key[len('gains.'):]}"
+    for prefix, whose in GAIN_SCOPES.items():
+        if key.startswith(prefix):
+            return f"{whose} gain {key[len(prefix):]}"
     return (tried and WITH_NAMES.get(key)) or LEVER_NAMES.get(key, key)
 
 
@@ -106,13 +110,18 @@ def _differs(robust: dict, paper: dict, back) -> bool:
 
 def with_controller(data: dict, key: str, value) -> dict:
     """A copy of scenario data with controller.`key` set to `value` (a --with option), or,
-    for a key `gains.NAME`, every vessel's gain NAME."""
+    for a gain key (GAIN_SCOPES: `gains.NAME`, `leader.gains.NAME`, `followers.gains.NAME`),
+    the gain NAME of those vessels."""
     d = json.loads(json.dumps(data))
-    if key.startswith("gains."):
-        for v in d["vessels"]:
-            v.setdefault("gains", {})[key[len("gains."):]] = value
-    else:
-        d.setdefault("controller", {})[key] = value
+    for prefix in GAIN_SCOPES:
+        if key.startswith(prefix):
+            roles = {"gains.": ("leader", "follower"), "leader.gains.": ("leader",),
+                     "followers.gains.": ("follower",)}[prefix]
+            for v in d["vessels"]:
+                if v.get("role") in roles:
+                    v.setdefault("gains", {})[key[len(prefix):]] = value
+            return d
+    d.setdefault("controller", {})[key] = value
     return d
 
 
@@ -124,7 +133,7 @@ def parse_with(texts: list[str], files: list[Path]) -> list | None:
         key, sep, value = text.partition("=")
         key = key.strip()
         if not sep or not key:
-            print(f"error: --with must be KEY=VALUE (a controller key, or gains.NAME), got {text!r}", file=sys.stderr)
+            print(f"error: --with must be KEY=VALUE (a controller key, or gains.NAME, leader.gains.NAME, followers.gains.NAME), got {text!r}", file=sys.stderr)
             return None
         try:
             tried.append((key, yaml.safe_load(value)))
@@ -232,8 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--shipped-only", action="store_true", help="only the robust file as shipped and the paper's")
     ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
                     help="one more row: the robust file with controller.KEY set to VALUE (YAML, e.g. "
-                         "'observer_bandwidth=[10, 0.047, 10]'), or with every vessel's gain NAME for a KEY "
-                         "gains.NAME (e.g. gains.eta1=0.3), tried, not kept; repeatable")
+                         "'observer_bandwidth=[10, 0.047, 10]'), or with a gain NAME for a KEY "
+                         "gains.NAME (every vessel's, e.g. gains.eta1=0.3), leader.gains.NAME or "
+                         "followers.gains.NAME, tried, not kept; repeatable")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/levers")
     args = ap.parse_args(argv)
