@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from usv_formation.core.dssmc import (ARRAY_MATH, POSITION_INTEGRAL_FORMS, SCALAR_MATH, ControllerConfig,
-                                      DSSMCController, Gains, soft_start)
+                                      DSSMCController, Gains, approach, soft_start)
 from usv_formation.core.geometry import Reference
 from usv_sim.core.actuator import ActuatorLimits
 from usv_sim.core.model import VesselParams, dynamics, rk4_step
@@ -231,13 +231,34 @@ def test_soft_start_is_a_smoothstep_from_zero_to_one():
     assert_allclose(f_dot[1:-1], (f[2:] - f[:-2]) / (t[2] - t[0]), atol=1e-4)
 
 
+def test_approach_eases_from_its_gain_to_one():
+    assert approach(0.0, 3.0, 2.0) == (3.0, 0.0) and approach(2.0, 3.0, 2.0) == (1.0, 0.0)
+    assert approach(1.0, 1.0, 2.0) == (1.0, 0.0) and approach(1.0, 3.0, 0.0) == (1.0, 0.0)   # off
+    assert approach(1.0, 3.0, 2.0) == (2.0, -2.0 * 1.5 / 2.0)       # half-way: s = 1/2, s' = 1.5 / 2 s
+    t = np.linspace(0.0, 2.0, 201)
+    g = np.array([approach(ti, 3.0, 2.0)[0] for ti in t])
+    assert np.all(np.diff(g) < 0.0)
+    g_dot = np.array([approach(ti, 3.0, 2.0)[1] for ti in t])
+    assert_allclose(g_dot[1:-1], (g[2:] - g[:-2]) / (t[2] - t[0]), atol=1e-4)
+
+
+SCALES = {  # a config, its scale of eq. (18)'s k1, k2 at time t, and the central difference's error in p
+    "soft start": (ControllerConfig(soft_start_s=2.0), lambda t: soft_start(t, 2.0)[0], 2e-4),
+    # with the approach the product f g has larger second derivatives: 2.6e-4 at n = 40 (2.6e-6 at dt / 10)
+    "and approach": (ControllerConfig(soft_start_s=2.0, approach_gain=3.0, approach_s=4.0),
+                     lambda t: soft_start(t, 2.0)[0] * approach(t, 3.0, 4.0)[0], 5e-4)}
+
+
+@pytest.mark.parametrize("case", SCALES)
 @pytest.mark.parametrize("n", [0, 40, 150, 300])
-def test_soft_start_scales_the_position_feedback_and_takes_its_rate_into_p(n):
-    """soft_start_s = 2 s: eq. (18)'s feedback -f k e / W scaled by f(n dt), and eq. (28)'s p
-    the time derivative of (A, B) along a motion (central difference; r = 0), f' included."""
+def test_soft_start_scales_the_position_feedback_and_takes_its_rate_into_p(n, case):
+    """soft_start_s = 2 s (and approach_gain 3 over 4 s): eq. (18)'s feedback -h k e / W scaled
+    by h(n dt), the soft start's f (times the approach's g), and eq. (28)'s p the time
+    derivative of (A, B) along a motion (central difference; r = 0), h' included."""
+    cfg, scale, tol = SCALES[case]
     dt, psi, vel = 0.01, 0.3, np.array([0.8, 0.2])
     plain = DSSMCController(Gains(), WIDE, P, ControllerConfig(), dt)
-    soft = DSSMCController(Gains(), WIDE, P, ControllerConfig(soft_start_s=2.0), dt)
+    soft = DSSMCController(Gains(), WIDE, P, cfg, dt)
     R = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
 
     def world_ab(ctrl, k):
@@ -247,13 +268,13 @@ def test_soft_start_scales_the_position_feedback_and_takes_its_rate_into_p(n):
         au, av, p, _ = ctrl._alpha_and_p((x, y, psi, *vel, 0.0), ref)
         return R @ np.array([au, av]), p
 
-    f = soft_start(n * dt, 2.0)[0]
+    h = scale(n * dt)
     ab_soft, p = world_ab(soft, n)
     ab_plain, _ = world_ab(plain, n)
-    assert_allclose(ab_soft, (1.0 - f) * np.array([1.0, 0.0]) + f * ab_plain, atol=1e-12)
+    assert_allclose(ab_soft, (1.0 - h) * np.array([1.0, 0.0]) + h * ab_plain, atol=1e-12)
     if n > 0:
         dA, dB = (world_ab(soft, n + 1)[0] - world_ab(soft, n - 1)[0]) / (2 * dt)
-        assert p == pytest.approx(-dA * math.sin(psi) + dB * math.cos(psi), abs=2e-4)
+        assert p == pytest.approx(-dA * math.sin(psi) + dB * math.cos(psi), abs=tol)
 
 
 @pytest.mark.parametrize("form", POSITION_INTEGRAL_FORMS)

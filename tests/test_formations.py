@@ -35,9 +35,9 @@ def test_with_sets_a_controller_option_on_both_paths(tmp_path):
 
 
 def test_the_formation_leader_has_gentler_guidance_unless_base_leader(tmp_path):
-    """Every generated formation's leader takes FORMATION_LEADER_GAINS (its followers keep the
-    robust file's gains); --with leader.gains.NAME comes after them; --base-leader keeps the
-    file's leader."""
+    """Every generated formation's leader takes FORMATION_LEADER_GAINS and the approach of
+    FORMATION_LEADER_OPTIONS (its followers keep the robust file's gains); --with
+    leader.gains.NAME comes after them; --base-leader keeps the file's leader."""
     robust = read_scenario_data(formations.robust_file("_robust_rtk"))
     common = ["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "circle", "wide", "--duration", "2",
               "--condition", "plant_error", "--workers", "1"]
@@ -47,11 +47,15 @@ def test_the_formation_leader_has_gentler_guidance_unless_base_leader(tmp_path):
         s = load_scenario(out / "scenarios" / f"{name}.yaml")
         assert s.leader.gains == {**robust["vessels"][0]["gains"], **formations.FORMATION_LEADER_GAINS, "C": 900.0}
         assert all(f.gains == robust["vessels"][1]["gains"] for f in s.followers)
-    assert json.loads((out / "formations.json").read_text())["leader_gains"] == formations.FORMATION_LEADER_GAINS
+        assert all(s.controller[k] == v for k, v in formations.FORMATION_LEADER_OPTIONS.items())
+    rep = json.loads((out / "formations.json").read_text())
+    assert rep["leader_gains"] == formations.FORMATION_LEADER_GAINS
+    assert rep["leader_options"] == formations.FORMATION_LEADER_OPTIONS
     out = tmp_path / "b"
     assert formations.main(common + ["--base-leader", "--out", str(out)]) == 0
     for name in ("circle_line2", "wide_line2"):
-        assert load_scenario(out / "scenarios" / f"{name}.yaml").leader.gains == robust["vessels"][0]["gains"]
+        s = load_scenario(out / "scenarios" / f"{name}.yaml")
+        assert s.leader.gains == robust["vessels"][0]["gains"] and s.controller["leader_approach_gain"] == 1.0
 
 
 @pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),

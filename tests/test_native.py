@@ -88,12 +88,13 @@ CONFIGS = [ControllerConfig(), ControllerConfig(use_lvtd=False), ControllerConfi
            ControllerConfig(sway_estimate_in_vdot=True, alpha_u_min=0.5, observer_bandwidth=(3.0, 5.0, 20.0)),
            ControllerConfig(position_integral=0.2, position_integral_zone=1.0),
            ControllerConfig(position_integral=0.2, position_integral_zone=1.0, position_integral_form="reference"),
-           ControllerConfig(forward_only=True, alpha_u_min=0.3), ControllerConfig(soft_start_s=3.0)]
+           ControllerConfig(forward_only=True, alpha_u_min=0.3), ControllerConfig(soft_start_s=3.0),
+           ControllerConfig(soft_start_s=3.0, approach_gain=1.5, approach_s=5.0)]
 
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=["default", "no-lvtd", "anti-windup", "sway-estimate",
                                               "position-integral", "position-integral-reference", "forward-only",
-                                              "soft-start"])
+                                              "soft-start", "approach"])
 def test_controller_step_equals_python_bit_for_bit(cfg):
     """Closed loop on a line with a disturbance, saturating at first: commands and every term equal."""
     gains = Gains(T1=1e-5, T2=1e-5, lambda3=0.55)

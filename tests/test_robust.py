@@ -213,6 +213,25 @@ def test_the_position_integral_is_the_leaders_only_and_off_by_default(circle_pat
                    "controller.leader_heading_filter_form", "complementary")
 
 
+@pytest.mark.unit
+def test_the_approach_is_the_leaders_only_and_off_by_default(circle_path, tmp_path):
+    from usv_formation.core.formation import Formation
+    from usv_formation.scenario import parse_scenario
+    f = Formation(load_scenario(circle_path))
+    assert f.leader.controller.cfg.approach_gain == 1.0 and f.leader.controller.cfg.approach_s == 0.0
+    sc = load_scenario(circle_path)
+    data = levers.with_controller(levers.with_controller(read_scenario_data(circle_path), "leader_approach_gain", 3.0),
+                                  "leader_approach_s", 20.0)
+    f = Formation(parse_scenario(data, "approach"))
+    assert (f.leader.controller.cfg.approach_gain, f.leader.controller.cfg.approach_s) == (3.0, 20.0)
+    assert all((c.controller.cfg.approach_gain, c.controller.cfg.approach_s) == (1.0, 0.0) for c in f.followers)
+    assert sc.controller["leader_approach_gain"] == 1.0
+    assert_refused(tmp_path, circle_path, "controller: {leader_approach_gain: 0.5}",
+                   "controller.leader_approach_gain", ">= 1")
+    assert_refused(tmp_path, circle_path, "controller: {leader_approach_s: -1}",
+                   "controller.leader_approach_s", ">= 0")
+
+
 def test_forward_only_keeps_case_2s_followers_from_sailing_astern(repo, tmp_path, capsys):
     """Seed 1 of montecarlo.sh's draws on case 2's RTK file: as shipped (forward_only) neither
     follower sails astern; without forward_only follower 2 backs onto its slot and sails

@@ -8,8 +8,8 @@ For each path, shape and size it generates the formation (generate.py: one leade
 followers in a V or line abreast, `--spacing` between neighbouring slots) from a robust
 configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK sensing, or
 `--robust _robust`: circle_parallel_robust.yaml; its controller, and its leader's and first
-follower's gains and limits), the leader with gentler guidance gains (FORMATION_LEADER_GAINS
-below; `--base-leader`: the file's own):
+follower's gains and limits), the leader with gentler guidance gains and a stiffer approach
+(FORMATION_LEADER_GAINS, FORMATION_LEADER_OPTIONS below; `--base-leader`: the file's own):
   circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
   wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
           duration, with the robust file's controller options, sensors, gains and limits.
@@ -48,8 +48,11 @@ SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 # near its path, k / sqrt(C) = 3 / sqrt(800) = 0.11 1/s against that file's 0.47 and 0.35 1/s
 # for k1 and k2), so its heading swings less with its sensors' noise; a slot L metres from the
 # leader moves by L times that swing, which the outer followers cannot follow (docs/robust.md,
-# "Larger formations").  `--base-leader` keeps the robust file's own leader gains.
+# "Larger formations").  Gains that gentle close its start error slowly, so it approaches
+# with them 4 times stiffer, easing to them over its first 30 s (dssmc.py's approach; the
+# soft start's smoothstep).  `--base-leader` keeps the robust file's own leader, without either.
 FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0}
+FORMATION_LEADER_OPTIONS = {"leader_approach_gain": 4.0, "leader_approach_s": 30.0}
 
 
 def robust_file(suffix: str) -> Path:
@@ -123,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robust", choices=ROBUST_SUFFIXES, default="_robust_rtk",
                     help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
     ap.add_argument("--base-leader", action="store_true",
-                    help="the leader with the robust file's gains (default: FORMATION_LEADER_GAINS, gentler guidance)")
+                    help="the leader with the robust file's gains and options (default: FORMATION_LEADER_GAINS, "
+                         "gentler guidance, and FORMATION_LEADER_OPTIONS, a stiffer approach)")
     ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
                     help="the robust file with controller.KEY set to VALUE (YAML), or a gain: gains.NAME (every "
                          "vessel's), leader.gains.NAME, followers.gains.NAME; after the formation leader's gains; "
@@ -147,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / "scenarios").mkdir(exist_ok=True)
     robust = read_scenario_data(source)
     bases = {"circle": source}
-    leader = [] if args.base_leader else [(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
+    leader = [] if args.base_leader else ([(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
+                                          + list(FORMATION_LEADER_OPTIONS.items()))
     for key, value in leader + tried:
         robust = with_controller(robust, key, value)
     if leader or tried:                            # the circle's base: the file with them
@@ -186,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     finite = lambda v: None if isinstance(v, float) and not np.isfinite(v) else v     # noqa: E731  (JSON: null)
     (out / "formations.json").write_text(json.dumps(
         {"runs": args.runs, "condition": args.condition, "robust": args.robust, "spacing_m": args.spacing,
-         "leader_gains": {} if args.base_leader else FORMATION_LEADER_GAINS, "with": dict(tried),
+         "leader_gains": {} if args.base_leader else FORMATION_LEADER_GAINS,
+         "leader_options": {} if args.base_leader else FORMATION_LEADER_OPTIONS, "with": dict(tried),
          "table": [{k: finite(v) for k, v in row.items()} for row in table]}, indent=2) + "\n")
     print(f"\n{args.runs} Monte Carlo runs per row, condition {args.condition}; wrote {out}/formations.json")
     return 0

@@ -56,7 +56,9 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "leader_position_integral": "the leader's integral of its path error",
                "position_integral_form": "the reference form of the leader's integral",
                "forward_only": "the forward-only surge reference",
-               "soft_start_s": "the soft start of the position gains"}
+               "soft_start_s": "the soft start of the position gains",
+               "leader_approach_gain": "the leader's approach with stiffer gains",
+               "leader_approach_s": "the leader's approach with stiffer gains"}
 
 
 # a --with key that sets a gain, and whose gain it sets

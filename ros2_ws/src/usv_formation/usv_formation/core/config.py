@@ -68,6 +68,10 @@ class ControllerSections:
             "forward_only": rc.boolean("forward_only", d.forward_only),
             # dssmc.py: eq. (18)'s k1, k2 rise from 0 over this many seconds [s]; 0: off (the paper)
             "soft_start_s": rc.number("soft_start_s", d.soft_start_s, lo=0.0, hi=100.0),
+            # dssmc.py: the leader's k1, k2 start at this many times their value, easing to it ...
+            "leader_approach_gain": rc.number("leader_approach_gain", d.approach_gain, lo=1.0, hi=100.0),
+            # ... over this many seconds [s]; 0: off (the paper)
+            "leader_approach_s": rc.number("leader_approach_s", d.approach_s, lo=0.0, hi=1000.0),
             "sway_estimate_in_vdot": rc.boolean("sway_estimate_in_vdot", d.sway_estimate_in_vdot),
             "leader_yaw_accel_feedforward": rc.boolean("leader_yaw_accel_feedforward", True),
             # dssmc.py: the leader's path error integrated in eq. (18) [1/s^2]; 0: off (the paper)

@@ -34,7 +34,11 @@ Beyond the paper (options, off by default): position_integral adds k_i times the
   its magnitude) at alpha_u_min, so no vessel backs onto its point and sails astern;
   soft_start_s raises the position gains k1, k2 of eq. (18) from 0 to their value over
   the first soft_start_s seconds (a smoothstep, its derivative in eq. (27)), so a vessel
-  that starts metres from its point is not kicked by the whole error at once.
+  that starts metres from its point is not kicked by the whole error at once;
+  approach_gain G multiplies them by g(t) = G - (G - 1) s(t / approach_s) besides (s the same
+  smoothstep, G at the start to 1 at approach_s; its derivative in eq. (27) too), so a
+  vessel whose gains are gentle near its point closes a start error at G times their rate
+  (formation.py gives it to the leader only).
 
 Scalars (one vessel, `math`) or batch arrays (`ARRAY_MATH`, numpy) alike.  This
 class is the reference; dssmc_native.py runs the same period in C, bit for bit.
@@ -112,6 +116,8 @@ class ControllerConfig:
     position_integral_form: str = "exact"   # "exact": in A, B and A', B'; "reference": in x_d', x_d''
     forward_only: bool = False       # floor alpha_u itself at +alpha_u_min: never a reference astern
     soft_start_s: float = 0.0        # k1, k2 of eq. (18) rise from 0 over this many seconds [s]; 0: the paper's
+    approach_gain: float = 1.0       # ... and start at this many times their value, easing to it ...
+    approach_s: float = 0.0          # ... over this many seconds [s] (approach); gain 1 or 0 s: off
 
 
 class _ScalarMath:
@@ -160,6 +166,16 @@ def soft_start(t: float, duration: float) -> tuple[float, float]:
         return 1.0, 0.0
     x = t / duration
     return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / duration
+
+
+def approach(t: float, gain: float, duration: float) -> tuple[float, float]:
+    """approach_gain's scale of k1, k2 at time t and its rate: `gain` at the start, easing to 1
+    at `duration` along soft_start's smoothstep s, g = gain - (gain - 1) s(t / duration);
+    (1, 0) when off (`gain` 1 or `duration` 0) and after it."""
+    if gain == 1.0 or duration <= 0.0 or t >= duration:
+        return 1.0, 0.0
+    s, s_dot = soft_start(t, duration)
+    return gain - (gain - 1.0) * s, -(gain - 1.0) * s_dot
 
 
 class DSSMCController:
@@ -238,6 +254,10 @@ class DSSMCController:
             x_ddot, y_ddot = x_ddot - ki * xe_rate, y_ddot - ki * ye_rate
         # not in the paper (soft_start_s): the position gains scaled by f(t), 0 to 1, f' its rate
         f, f_dot = soft_start(self.n_steps * self.dt, self.cfg.soft_start_s)
+        # not in the paper (approach_gain): times g(t), from approach_gain to 1; (f g)' = f' g + f g'
+        a, a_dot = approach(self.n_steps * self.dt, self.cfg.approach_gain, self.cfg.approach_s)
+        if a != 1.0 or a_dot != 0.0:
+            f, f_dot = f * a, f_dot * a + f * a_dot
         k1, k2 = f * g.k1, f * g.k2
         # eq. (18): W = sqrt(xe^2 + ye^2 + C)
         W = xp.sqrt(xe * xe + ye * ye + g.C)

@@ -16,7 +16,7 @@ enum {
     M11, M22, M33, D11, D11_ABS, D22, D22_ABS, D33, D33_ABS,                 /* nominal model */
     LD_U, LD_V, LD_R, DECAY_U, DECAY_V, DECAY_R,                             /* observer */
     DT, LVTD_RR, USE_LVTD, ALPHA_U_MIN, ANTI_WINDUP, SWAY_IN_VDOT, POS_KI, POS_ZONE,
-    POS_REF_FORM, FORWARD_ONLY, SOFT_START_S,
+    POS_REF_FORM, FORWARD_ONLY, SOFT_START_S, APPROACH_GAIN, APPROACH_S,
     N_CFG
 };
 
@@ -71,6 +71,20 @@ static void soft_start(double t, double duration, double *f, double *f_dot)
     *f_dot = 6.0 * x * (1.0 - x) / duration;
 }
 
+/* dssmc.py approach: the scale of k1, k2 at time t, approach_gain easing to 1, and its rate */
+static void approach(double t, double gain, double duration, double *a, double *a_dot)
+{
+    if (gain == 1.0 || duration <= 0.0 || t >= duration) {
+        *a = 1.0;
+        *a_dot = 0.0;
+        return;
+    }
+    double s, s_dot;
+    soft_start(t, duration, &s, &s_dot);
+    *a = gain - (gain - 1.0) * s;
+    *a_dot = -(gain - 1.0) * s_dot;
+}
+
 /* dssmc.py _integral_rates: x_e, y_e within the zone (position_integral), 0 farther off */
 static void integral_rates(const double *c, double xe, double ye, double *xe_rate, double *ye_rate)
 {
@@ -102,6 +116,13 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     }
     double f, f_dot;                                         /* soft_start_s, not in the paper */
     soft_start(st[N_STEPS] * c[DT], c[SOFT_START_S], &f, &f_dot);
+    double a, a_dot;                                         /* approach_gain, not in the paper */
+    approach(st[N_STEPS] * c[DT], c[APPROACH_GAIN], c[APPROACH_S], &a, &a_dot);
+    if (a != 1.0 || a_dot != 0.0) {
+        double f0 = f;
+        f = f0 * a;
+        f_dot = f_dot * a + f0 * a_dot;
+    }
     double k1 = f * c[K1], k2 = f * c[K2];
     double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
     double A = x_dot - k1 * xe / W;

@@ -75,7 +75,7 @@ class NativeDSSMCController:
                            float(cfg.anti_windup), float(cfg.sway_estimate_in_vdot),
                            cfg.position_integral, cfg.position_integral_zone,
                            float(cfg.position_integral_form == "reference"), float(cfg.forward_only),
-                           cfg.soft_start_s])
+                           cfg.soft_start_s, cfg.approach_gain, cfg.approach_s])
 
     @property
     def _started(self) -> bool:
