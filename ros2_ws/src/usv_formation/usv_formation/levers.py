@@ -61,8 +61,9 @@ LEVER_NAMES = {"sway_estimate_in_vdot": "the observer's sway estimate in v'_f", 
                "leader_approach_s": "the leader's approach with stiffer gains"}
 
 
-# a --with key that sets a gain, and whose gain it sets
-GAIN_SCOPES = {"gains.": "every vessel's", "leader.gains.": "the leader's", "followers.gains.": "every follower's"}
+# a --with key that sets a gain: its words, and the roles of the vessels whose gain it sets
+GAIN_SCOPES = {"gains.": ("every vessel's", ("leader", "follower")), "leader.gains.": ("the leader's", ("leader",)),
+               "followers.gains.": ("every follower's", ("follower",))}
 
 # a --with row's words for a key whose LEVER_NAMES words name one of its values (a --with
 # row sets a value of its own, which may be the default, the value those words are not)
@@ -74,7 +75,7 @@ WITH_NAMES = {"leader_heading_filter_form": "the heading filter in another form"
 def lever_name(key: str, tried: bool = False) -> str:
     """A row's words for a controller key, or for a gain key (GAIN_SCOPES, --with); `tried`: the
     words of a --with row, which sets the key to a value of its own."""
-    for prefix, whose in GAIN_SCOPES.items():
+    for prefix, (whose, _) in GAIN_SCOPES.items():
         if key.startswith(prefix):
             return f"{whose} gain {key[len(prefix):]}"
     return (tried and WITH_NAMES.get(key)) or LEVER_NAMES.get(key, key)
@@ -115,10 +116,8 @@ def with_controller(data: dict, key: str, value) -> dict:
     for a gain key (GAIN_SCOPES: `gains.NAME`, `leader.gains.NAME`, `followers.gains.NAME`),
     the gain NAME of those vessels."""
     d = json.loads(json.dumps(data))
-    for prefix in GAIN_SCOPES:
+    for prefix, (_, roles) in GAIN_SCOPES.items():
         if key.startswith(prefix):
-            roles = {"gains.": ("leader", "follower"), "leader.gains.": ("leader",),
-                     "followers.gains.": ("follower",)}[prefix]
             for v in d["vessels"]:
                 if v.get("role") in roles:
                     v.setdefault("gains", {})[key[len(prefix):]] = value
