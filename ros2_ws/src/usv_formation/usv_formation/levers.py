@@ -134,7 +134,8 @@ def parse_with(texts: list[str], files: list[Path]) -> list | None:
         key, sep, value = text.partition("=")
         key = key.strip()
         if not sep or not key:
-            print(f"error: --with must be KEY=VALUE (a controller key, or gains.NAME, leader.gains.NAME, followers.gains.NAME), got {text!r}", file=sys.stderr)
+            print(f"error: --with must be KEY=VALUE (a controller key, or gains.NAME, leader.gains.NAME, "
+                  f"followers.gains.NAME), got {text!r}", file=sys.stderr)
             return None
         try:
             tried.append((key, yaml.safe_load(value)))

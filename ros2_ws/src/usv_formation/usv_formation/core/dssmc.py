@@ -254,10 +254,10 @@ class DSSMCController:
             x_ddot, y_ddot = x_ddot - ki * xe_rate, y_ddot - ki * ye_rate
         # not in the paper (soft_start_s): the position gains scaled by f(t), 0 to 1, f' its rate
         f, f_dot = soft_start(self.n_steps * self.dt, self.cfg.soft_start_s)
-        # not in the paper (approach_gain): times g(t), from approach_gain to 1; (f g)' = f' g + f g'
+        # not in the paper (approach_gain): eq. (18)'s k1, k2 times g(t) too, approach_gain to 1, and
+        # eq. (27) the product's rate (f g)' = f' g + f g' (off: g = 1, g' = 0, f and f' as they were)
         a, a_dot = approach(self.n_steps * self.dt, self.cfg.approach_gain, self.cfg.approach_s)
-        if a != 1.0 or a_dot != 0.0:
-            f, f_dot = f * a, f_dot * a + f * a_dot
+        f, f_dot = f * a, f_dot * a + f * a_dot
         k1, k2 = f * g.k1, f * g.k2
         # eq. (18): W = sqrt(xe^2 + ye^2 + C)
         W = xp.sqrt(xe * xe + ye * ye + g.C)

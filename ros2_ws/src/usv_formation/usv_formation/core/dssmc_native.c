@@ -116,13 +116,10 @@ static void alpha_and_p(const double *c, const double *st, const double *s_, con
     }
     double f, f_dot;                                         /* soft_start_s, not in the paper */
     soft_start(st[N_STEPS] * c[DT], c[SOFT_START_S], &f, &f_dot);
-    double a, a_dot;                                         /* approach_gain, not in the paper */
+    double a, a_dot;                      /* approach_gain, not in the paper: eq. (18) f g, eq. (27) (f g)' */
     approach(st[N_STEPS] * c[DT], c[APPROACH_GAIN], c[APPROACH_S], &a, &a_dot);
-    if (a != 1.0 || a_dot != 0.0) {
-        double f0 = f;
-        f = f0 * a;
-        f_dot = f_dot * a + f0 * a_dot;
-    }
+    f_dot = f_dot * a + f * a_dot;
+    f = f * a;
     double k1 = f * c[K1], k2 = f * c[K2];
     double W = sqrt(xe * xe + ye * ye + c[CW]);              /* eq. (18) */
     double A = x_dot - k1 * xe / W;

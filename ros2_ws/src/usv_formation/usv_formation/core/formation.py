@@ -46,15 +46,15 @@ def controller_config(scenario: Scenario, lvtd: bool | None = None, role: str = 
     """The DSSMC options of a vessel of `role`: the scenario's, and the leader's position
     integral and approach (`controller.leader_position_integral`, `leader_approach_*`) for
     the leader only."""
-    c = scenario.controller
+    c, leader = scenario.controller, role == "leader"
     return ControllerConfig(observer_bandwidth=tuple(c["observer_bandwidth"]), lvtd_rr=c["lvtd_rr"],
                             use_lvtd=scenario.lvtd if lvtd is None else lvtd,
                             alpha_u_min=c["alpha_u_min"], anti_windup=c["anti_windup"], forward_only=c["forward_only"],
                             soft_start_s=c["soft_start_s"],
-                            approach_gain=c["leader_approach_gain"] if role == "leader" else 1.0,
-                            approach_s=c["leader_approach_s"] if role == "leader" else 0.0,
+                            approach_gain=c["leader_approach_gain"] if leader else 1.0,
+                            approach_s=c["leader_approach_s"] if leader else 0.0,
                             sway_estimate_in_vdot=c["sway_estimate_in_vdot"],
-                            position_integral=c["leader_position_integral"] if role == "leader" else 0.0,
+                            position_integral=c["leader_position_integral"] if leader else 0.0,
                             position_integral_zone=c["position_integral_zone"],
                             position_integral_form=c["position_integral_form"])
 
