@@ -23,7 +23,7 @@ from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
-from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns
+from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns, stamp_reader
 from usv_formation.scenario import load_scenario
 from usv_transport.node import NodeSetupError
 from usv_transport.messages import TRUTH_FIELDS
@@ -587,6 +587,36 @@ def test_a_sensed_run_records_its_samples_and_estimates_as_the_headless_run_has_
     assert_same_metrics(metrics_of(load_run(bag)), json.loads((tmp_path / "metrics.json").read_text()), tol=0.0)
 
 
+def test_the_scene_is_logged_at_its_own_stamp_when_it_comes_after_a_newer_message():
+    """A MarkerArray has no header: the recorder logs it at its first marker's stamp, not at
+    the newest stamp seen (a /scene that a loaded machine delivered after the next step's
+    truth was logged at that step's time); an empty array and an unstamped type, at the
+    newest stamp seen."""
+    from types import SimpleNamespace
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Header, String
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    def stamped(m, ns):
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        return m
+
+    header = Header()
+    header.stamp.sec = 2
+    scene = MarkerArray(markers=[stamped(Marker(), 1_900_000_000), stamped(Marker(), 1_950_000_000)])
+    written = []
+    rec = SimpleNamespace(_last={}, sim_now=0, per_step=set(), last_msg_wall=0.0,
+                          _stamp_of={"/truth": stamp_reader("std_msgs/msg/Header"),
+                                     "/scene": stamp_reader("visualization_msgs/msg/MarkerArray"),
+                                     "/text": stamp_reader("std_msgs/msg/String")},
+                          writer=SimpleNamespace(write=lambda topic, data, t: written.append((topic, t))))
+    for topic, m in [("/truth", header), ("/scene", scene), ("/scene", MarkerArray()),
+                     ("/text", String(data="a note"))]:
+        RecorderNode._on_message(rec, topic, serialize_message(m))
+    assert written == [("/truth", 2_000_000_000), ("/scene", 1_900_000_000), ("/scene", 2_000_000_000),
+                       ("/text", 2_000_000_000)]
+
+
 def test_the_bag_holds_the_scene_and_it_matches_the_truth(tmp_path, line_path):
     """/scene (MarkerArray in `map`, every 10th step): decoded with the MCAP libraries, each
     hull is centred on the vessel's true position and points along its true heading, each
@@ -607,7 +637,9 @@ def test_the_bag_holds_the_scene_and_it_matches_the_truth(tmp_path, line_path):
                 k = round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / (s.control_period * 1e9))
                 desired[(channel.topic.split("/")[1], k)] = (m.pose.position.x, m.pose.position.y)
             elif channel.topic == "/scene":
-                k = round((m.markers[0].header.stamp.sec * 1e9 + m.markers[0].header.stamp.nanosec) / (s.control_period * 1e9))
+                stamp = m.markers[0].header.stamp.sec * 1_000_000_000 + m.markers[0].header.stamp.nanosec
+                assert message.log_time == stamp                # logged at its own stamp
+                k = round(stamp / (s.control_period * 1e9))
                 scenes[k] = {mk.ns: mk for mk in m.markers}
     assert sorted(scenes) == list(range(0, s.steps, 10))
     every = round(TRAIL_EVERY_S / s.control_period)

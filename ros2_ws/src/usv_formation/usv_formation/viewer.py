@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import re
 import socket
-import struct
 
-from usv_transport.cdr import stamp_ns
+from usv_transport.cdr import marker_array_stamp_ns, stamp_ns
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765      # Foxglove's default port
 DEFAULT_PERIOD_S = 0.1        # at most one message per topic every this much simulation time
@@ -45,11 +44,7 @@ def served_topics(scenario, fleet: str = "") -> dict[str, str]:
 def cdr_stamp_ns(data: bytes, type_name: str = "") -> int:
     """A message's header stamp (usv_transport.cdr.stamp_ns); for a MarkerArray (no header of
     its own), its first marker's, after the array's length (-1 for an empty array)."""
-    if not type_name.endswith("MarkerArray"):
-        return stamp_ns(data)
-    if struct.unpack_from("<I" if data[1] == 1 else ">I", data, 4)[0] == 0:
-        return -1
-    return stamp_ns(data, 8)
+    return marker_array_stamp_ns(data) if type_name.endswith("MarkerArray") else stamp_ns(data)
 
 
 class Decimator:

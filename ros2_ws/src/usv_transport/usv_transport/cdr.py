@@ -425,3 +425,11 @@ def stamp_ns(data: bytes, offset: int = 4) -> int:
     default right after the 4-byte encapsulation header (a Header or a Time first)."""
     sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, offset)
     return sec * 1_000_000_000 + nsec
+
+
+def marker_array_stamp_ns(data: bytes) -> int:
+    """A serialized MarkerArray's stamp in ns (it has no header of its own): its first
+    marker's, right after the array's length; -1 for an empty array."""
+    if struct.unpack_from("<I" if data[1] == 1 else ">I", data, 4)[0] == 0:
+        return -1
+    return stamp_ns(data, 8)

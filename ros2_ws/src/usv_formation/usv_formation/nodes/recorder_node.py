@@ -10,7 +10,8 @@ scenario's graph uses, plus any other topic it discovers, or with `topics_regex`
 those whose whole name the regular expression matches (as `ros2 bag record -e`, but
 re.fullmatch; bag.topics), and writes them with
 bag.writer.BagWriter.  log_time is simulation time: the stamp in the message's
-header, read from its CDR bytes, or for unstamped types the newest stamp seen.
+header, read from its CDR bytes (a MarkerArray's: its first marker's), or for unstamped
+types the newest stamp seen.
 
 Lock-step protocol with the simulator, so that nothing is lost:
   * once every expected topic's subscription is matched to its publisher, and
@@ -59,7 +60,7 @@ from std_msgs.msg import Bool, UInt64
 from usv_formation.scenario import ScenarioError, load_scenario
 from usv_transport.node import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
                                   sched_policy, spin_until_done)
-from usv_transport.cdr import stamp_ns as cdr_stamp_ns
+from usv_transport.cdr import marker_array_stamp_ns, stamp_ns as cdr_stamp_ns
 from usv_transport.parent import exit_with_parent
 from usv_transport.qos import LATCHED, PUBLISH_QOS
 
@@ -71,13 +72,18 @@ from ..bag.writer import BagWriter
 MATCH_SETTLE_S = 1.0
 POLL_AFTER_S = 0.25   # a per-step topic silent this long while behind is taken from its reader
 
-def is_stamped(type_name: str) -> bool:
-    """True if the type's first field is a Header or a builtin Time (stamp at CDR offset 4)."""
+def stamp_reader(type_name: str):
+    """How to read a message's stamp from its CDR bytes: a type whose first field is a
+    Header or a builtin Time has it at offset 4 (cdr_stamp_ns); a MarkerArray (no header of
+    its own, the scene) has its first marker's (marker_array_stamp_ns, -1 when empty); any
+    other type none (None: it is logged at the newest stamp seen)."""
+    if normalize(type_name) == "visualization_msgs/msg/MarkerArray":
+        return marker_array_stamp_ns
     for line in msg_text(type_name).splitlines():
         line = line.split("#", 1)[0].strip()
         if line:
-            return line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time")
-    return False
+            return cdr_stamp_ns if line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time") else None
+    return None
 
 
 class StepProgress:
@@ -168,7 +174,7 @@ class RecorderNode(Node):
                                  scenario_file=path)
         self.sim_now = 0
         self._last: dict[str, bytes] = {}
-        self._stamped: dict[str, bool] = {}
+        self._stamp_of: dict = {}       # topic -> stamp_reader(its type)
         self.subs = {}
         for topic, type_name in self.topics.items():
             self._subscribe(topic, type_name, PUBLISH_QOS)
@@ -199,7 +205,7 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, type_name, [{"depth": qos.depth,
                                                   "reliability": "reliable" if qos.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
                                                   "durability": "transient_local" if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"}])
-        self._stamped[topic] = is_stamped(type_name)
+        self._stamp_of[topic] = stamp_reader(type_name)
         self.subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic: self._on_event(t, data),
                                                     qos, raw=True)
 
@@ -232,8 +238,9 @@ class RecorderNode(Node):
             return                      # the simulator's retry: the same message again
         self._last[topic] = data
         now = time.monotonic()
-        if self._stamped[topic] and len(data) >= 12:
-            t = cdr_stamp_ns(data)
+        read = self._stamp_of[topic]
+        t = read(data) if read is not None and len(data) >= 12 else -1
+        if t >= 0:
             self.sim_now = max(self.sim_now, t)
             if topic in self.per_step:
                 self.progress.took(topic, t, now)
