@@ -58,6 +58,27 @@ def test_the_formation_leader_has_gentler_guidance_unless_base_leader(tmp_path):
         assert s.leader.gains == robust["vessels"][0]["gains"] and s.controller["leader_approach_gain"] == 1.0
 
 
+def test_every_vessel_takes_the_formation_sway_settings_and_with_comes_after(tmp_path):
+    """FORMATION_SWAY sets the sway element of the observer's bandwidth and of the EKF's
+    acceleration noise on every generated file (--base-leader too), the file's surge and yaw
+    elements kept; a --with of the whole vector comes after (a lever switched off)."""
+    robust = read_scenario_data(formations.robust_file("_robust_rtk"))
+    bw = robust["controller"]["observer_bandwidth"]
+    common = ["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "circle", "wide", "--duration", "2",
+              "--condition", "plant_error", "--workers", "1"]
+    for extra in ([], ["--base-leader"]):
+        out = tmp_path / f"f{len(extra)}"
+        assert formations.main(common + extra + ["--out", str(out)]) == 0
+        for name in ("circle_line2", "wide_line2"):
+            c = load_scenario(out / "scenarios" / f"{name}.yaml").controller
+            assert list(c["observer_bandwidth"]) == [bw[0], formations.FORMATION_SWAY["observer_bandwidth"], bw[2]]
+            assert list(c["estimator_accel_noise"]) == [0.02, formations.FORMATION_SWAY["estimator_accel_noise"], 0.02]
+        assert json.loads((out / "formations.json").read_text())["sway"]["observer_bandwidth"][1] == 0.03
+    out = tmp_path / "w"
+    assert formations.main(common + ["--with", f"observer_bandwidth={list(bw)}", "--out", str(out)]) == 0
+    assert list(load_scenario(out / "scenarios" / "wide_line2.yaml").controller["observer_bandwidth"]) == bw
+
+
 @pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),
                                           (["--followers", "0"], "--followers must be in 1..500"),
                                           (["--duration", "-1", "--followers", "1", "--paths", "circle"], "duration"),

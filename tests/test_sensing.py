@@ -118,6 +118,8 @@ def test_a_run_draws_the_same_samples_alone_and_in_a_batch(tmp_path, line_path):
     ("sensors: {preset: standalone, gnss: {moving_base: 1}}", "sensors.gnss.moving_base", "true or false"),
     ("sensors: {preset: standalone, gnss: {relative_noise_std: -0.01}}", "sensors.gnss.relative_noise_std", ">= 0"),
     ("controller: {estimator_gnss_std: -0.5}", "controller.estimator_gnss_std", ">= 0"),
+    ("controller: {estimator_accel_noise: [0.02, 0, 0.02]}", "controller.estimator_accel_noise[1]", "> 0"),
+    ("controller: {estimator_accel_noise: [0.02, 0.02]}", "controller.estimator_accel_noise", "3"),
 ])
 def test_bad_sensor_and_estimator_fields_are_named(tmp_path, circle_path, text, field, says):
     assert_refused(tmp_path, circle_path, text, field, says)
@@ -398,3 +400,18 @@ def test_the_ekf_assumes_the_fixes_noise_unless_told_otherwise(tmp_path, circle_
         s = load_scenario(p)
         ekf = make_estimator(s, s.leader)
         np.testing.assert_allclose(ekf.R["gnss"], np.eye(2) * std ** 2)
+
+
+def test_the_ekf_takes_its_models_acceleration_noise_from_the_controller(tmp_path, circle_path):
+    """estimator_accel_noise [u', v', r'] is the process noise of the EKF's velocity states
+    (by default estimator.ACCEL_NOISE), and nothing else of Q changes with it."""
+    from usv_formation.core.estimator import ACCEL_NOISE, U, V, R, make_estimator
+    p = tmp_path / "s.yaml"
+    qs = []
+    for extra, noise in (("", ACCEL_NOISE), (", estimator_accel_noise: [0.03, 0.005, 0.04]", (0.03, 0.005, 0.04))):
+        p.write_text(f"base: {circle_path}\nsensors: rtk\ncontroller: {{estimator: ekf{extra}}}\n")
+        s = load_scenario(p)
+        q = np.diag(make_estimator(s, s.leader).Q)
+        np.testing.assert_allclose(q[[U, V, R]], np.square(noise) * s.control_period)
+        qs.append(np.delete(q, [U, V, R]))
+    np.testing.assert_array_equal(qs[0], qs[1])

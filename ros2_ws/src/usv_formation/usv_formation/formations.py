@@ -9,7 +9,8 @@ followers in a V or line abreast, `--spacing` between neighbouring slots) from a
 configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK sensing, or
 `--robust _robust`: circle_parallel_robust.yaml; its controller, and its leader's and first
 follower's gains and limits), the leader with gentler guidance gains and a stiffer approach
-(FORMATION_LEADER_GAINS, FORMATION_LEADER_OPTIONS below; `--base-leader`: the file's own):
+(FORMATION_LEADER_GAINS, FORMATION_LEADER_OPTIONS below; `--base-leader`: the file's own),
+every vessel with a quieter sway estimate (FORMATION_SWAY, with `--base-leader` too):
   circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
   wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
           duration, with the robust file's controller options, sensors, gains and limits.
@@ -35,6 +36,8 @@ import yaml
 from usv_sim.core.scenario import Scenario, VesselSpec
 
 from .cli import caller_path, out_folder
+from .core.dssmc import ControllerConfig
+from .core.estimator import ACCEL_NOISE
 from .core.formation import make_path
 from .generate import generate
 from .levers import ROBUST_SUFFIXES, fmt, mc_summary, parse_with, with_controller
@@ -51,8 +54,18 @@ SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 # "Larger formations").  Gains that gentle close its start error slowly, so it approaches
 # with them 4 times stiffer, easing to them over its first 30 s (dssmc.py's approach; the
 # soft start's smoothstep).  `--base-leader` keeps the robust file's own leader, without either.
-FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0}
+# lambda2 = 60 (the file's 30.1): a stiffer sway surface (eq. 25) holds the leader's heading
+# closer against the yaw disturbance's 0.5 rad/s swing, which moves every slot by L times it.
+FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0, "lambda2": 60.0}
 FORMATION_LEADER_OPTIONS = {"leader_approach_gain": 4.0, "leader_approach_s": 30.0}
+# Every vessel of a generated formation, leader included (`--base-leader` too): the sway
+# element of two controller vectors, the file's others kept.  The observer's sway channel
+# (eq. 9-11, its estimate in v'_f) at 0.03 1/s instead of 0.15, and the EKF's sway
+# acceleration noise at 0.005 m/s^2/sqrt(Hz) instead of 0.02 (its model carries v between
+# samples): less noise in the sway estimate that the yaw law turns into heading swings
+# (docs/robust.md, "Larger formations").  Case 1's sway disturbance varies at 0.01 rad/s, and
+# a current or wind turns with the path, on the wide circle at 0.005 rad/s: both inside 0.03.
+FORMATION_SWAY = {"observer_bandwidth": 0.03, "estimator_accel_noise": 0.005}
 
 
 def robust_file(suffix: str) -> Path:
@@ -70,6 +83,19 @@ def robust_on_wide(robust: dict, wide: dict) -> dict:
     for v in out["vessels"]:
         src = robust["vessels"][0] if v["role"] == "leader" else robust["vessels"][1]
         v["gains"], v["limits"] = dict(src["gains"]), dict(src["limits"])
+    return out
+
+
+def formation_sway(robust: dict) -> list:
+    """FORMATION_SWAY as --with pairs: each vector the robust file's (or the default's) with
+    its sway element (index 1) replaced."""
+    defaults = {"observer_bandwidth": list(ControllerConfig().observer_bandwidth),
+                "estimator_accel_noise": list(ACCEL_NOISE)}
+    out = []
+    for key, sway in FORMATION_SWAY.items():
+        vector = [float(x) for x in robust.get("controller", {}).get(key, defaults[key])]
+        vector[1] = sway
+        out.append((key, vector))
     return out
 
 
@@ -150,14 +176,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     (out / "scenarios").mkdir(exist_ok=True)
     robust = read_scenario_data(source)
-    bases = {"circle": source}
+    bases = {}
     leader = [] if args.base_leader else ([(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
                                           + list(FORMATION_LEADER_OPTIONS.items()))
-    for key, value in leader + tried:
+    sway = formation_sway(robust)
+    for key, value in sway + leader + tried:
         robust = with_controller(robust, key, value)
-    if leader or tried:                            # the circle's base: the file with them
-        bases["circle"] = out / "scenarios" / f"{source.stem}_formation.yaml"
-        bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
+    bases["circle"] = out / "scenarios" / f"{source.stem}_formation.yaml"      # the file with them
+    bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
     if "wide" in args.paths:
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
         bases["wide"].write_text(yaml.safe_dump(robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml")),
@@ -192,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / "formations.json").write_text(json.dumps(
         {"runs": args.runs, "condition": args.condition, "robust": args.robust, "spacing_m": args.spacing,
          "leader_gains": {} if args.base_leader else FORMATION_LEADER_GAINS,
-         "leader_options": {} if args.base_leader else FORMATION_LEADER_OPTIONS, "with": dict(tried),
+         "leader_options": {} if args.base_leader else FORMATION_LEADER_OPTIONS, "sway": dict(sway),
+         "with": dict(tried),
          "table": [{k: finite(v) for k, v in row.items()} for row in table]}, indent=2) + "\n")
     print(f"\n{args.runs} Monte Carlo runs per row, condition {args.condition}; wrote {out}/formations.json")
     return 0

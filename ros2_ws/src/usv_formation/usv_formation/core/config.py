@@ -13,6 +13,7 @@ from typing import Any
 from usv_sim.core.strict_yaml import Reader
 
 from .dssmc import GAIN_MAX, POSITION_INTEGRAL_FORMS, ControllerConfig, Gains
+from .estimator import ACCEL_NOISE
 from .laws import LAW_GAIN_FIELDS, LAWS
 
 HEADING_FILTER_FORMS = ("tracker", "complementary")   # formation.HeadingFilter
@@ -95,6 +96,9 @@ class ControllerSections:
             "estimator": rc.string("estimator", "none", choices=ESTIMATORS),
             "estimator_disturbance_rate": rc.vector("estimator_disturbance_rate", 3, [3.0, 1.0, 3.0], lo=0.0,
                                                     lo_strict=True, hi=1e4),
+            # ... the white noise it assumes of its model's accelerations u', v', r'
+            "estimator_accel_noise": rc.vector("estimator_accel_noise", 3, list(ACCEL_NOISE), lo=0.0,
+                                               lo_strict=True, hi=100.0),
             # ... the white noise it assumes of a GNSS fix [m]; 0: the sensor's noise_std
             "estimator_gnss_std": rc.number("estimator_gnss_std", 0.0, lo=0.0, hi=100.0),
             # laws.py: the law every vessel runs, and a baseline law's gains (one set for all vessels)

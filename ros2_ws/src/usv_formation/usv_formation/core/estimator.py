@@ -11,7 +11,8 @@ model only the baseline's own error: the fixes' common error is the formation's 
 Its process model is eq. (1)-(3) with the *nominal*
 parameters, driven by the wrench the controller commanded (already within the
 actuator limits, dssmc.py), stepped by Euler over one control period:
-    z(k+1) = z(k) + h f(z(k), tau(k)),  P(k+1) = F P F^T + Q,  F = I + h df/dz.
+    z(k+1) = z(k) + h f(z(k), tau(k)),  P(k+1) = F P F^T + Q,  F = I + h df/dz,
+its accelerations u', v', r' with white noise of `estimator_accel_noise` (the model's error).
 Measurements (Joseph-form updates, one sensor at a time):
     gnss      x + b_x, y + b_y           heading  psi + b_psi (innovation wrapped to (-pi, pi])
     gyro      r + b_r                    velocity (u, v) body, or R(psi) (u, v) world
@@ -47,7 +48,8 @@ from usv_sim.core.sensors import KINDS, Delivery, SensorSuite, timing
 
 NZ = 13
 X, Y, PSI, U, V, R, DU, DV, DR, BX, BY, BPSI, BR = range(NZ)
-ACCEL_NOISE = (0.02, 0.02, 0.02)     # model error on u', v', r' [m/s^2, m/s^2, rad/s^2 per sqrt(Hz)]
+# model error on u', v', r' [m/s^2, m/s^2, rad/s^2 per sqrt(Hz)]; `estimator_accel_noise` sets it
+ACCEL_NOISE = (0.02, 0.02, 0.02)
 GATE = 1e4                           # a sample whose innovation^2 is > GATE S (100 sigma) is refused
 BOUNDS = np.array([1e6, 1e6, 1e6, 50.0, 50.0, 50.0] + [1e6] * 7)     # |state| beyond: lost, repaired
 
@@ -88,7 +90,8 @@ class EKF:
 
     def __init__(self, model: VesselParams, suite: SensorSuite, dt: float, initial: np.ndarray,
                  initial_std: np.ndarray, disturbance_rate: tuple[float, float, float], max_latency_steps: int,
-                 use_native: bool | None = None, gnss_std: float = 0.0):
+                 use_native: bool | None = None, gnss_std: float = 0.0,
+                 accel_noise: tuple[float, float, float] = ACCEL_NOISE):
         n = len(initial)
         self._lib = native_lib() if use_native is not False else None
         if use_native and self._lib is None:
@@ -109,7 +112,7 @@ class EKF:
         self.P = np.broadcast_to(self.P0, (n, NZ, NZ)).copy()
         self.a_gnss = math.exp(-dt / gn.bias_time_constant)
         q = np.zeros(NZ)
-        q[[U, V, R]] = np.square(ACCEL_NOISE) * dt
+        q[[U, V, R]] = np.square(accel_noise) * dt
         q[[DU, DV, DR]] = np.square(disturbance_rate) * dt
         q[[BX, BY]] = b_gnss ** 2 * (1.0 - self.a_gnss ** 2)
         q[BR] = gy.bias_walk ** 2 * dt
@@ -416,4 +419,5 @@ def make_estimator(scenario, vessel, runs: int = 1):
     lat = max(t[1] for t in timing(scenario.sensors, scenario.control_period).values())
     return EKF(scenario.model, scenario.sensors, scenario.control_period, initial, std,
                tuple(scenario.controller["estimator_disturbance_rate"]), lat,
-               gnss_std=scenario.controller["estimator_gnss_std"])
+               gnss_std=scenario.controller["estimator_gnss_std"],
+               accel_noise=tuple(scenario.controller["estimator_accel_noise"]))
