@@ -399,17 +399,23 @@ ctx = Context(); rclpy.init(context=ctx, domain_id={domain})
 n = rclpy.create_node("feeder", context=ctx)
 pub = n.create_publisher(Odometry, "/leader/odom", STEP_QOS)
 t0 = time.time()
-while pub.get_subscription_count() < 1 and time.time() - t0 < 10: time.sleep(0.05)
+while pub.get_subscription_count() < 1:
+    if time.time() - t0 > 30: raise SystemExit("feeder: the recorder never subscribed")
+    time.sleep(0.05)
 time.sleep(0.3)
 m = Odometry(); k = 0
-while time.time() - t0 < {seconds}:
+t1 = time.time()                 # the feed's seconds count from the match (a loaded machine starts late)
+while time.time() - t1 < {seconds}:
     m.header.stamp.nanosec = (k % 100) * 10_000_000; m.header.stamp.sec = k // 100
     m.pose.pose.position.x = float(k); pub.publish(m); k += 1; time.sleep(0.002)
 print(k)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                        env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
-    return int(r.stdout.strip().splitlines()[-1])
+    assert r.returncode == 0, r.stderr[-2000:]
+    sent = int(r.stdout.strip().splitlines()[-1])
+    assert sent > 100, sent              # at 2 ms a message, a feed of a second or more
+    return sent
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
