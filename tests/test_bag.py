@@ -16,14 +16,15 @@ from mcap_ros2.decoder import DecoderFactory
 from rosutil import private_domain
 from test_ros_graph import assert_same_metrics
 from usv_formation.analyze import load_run, metrics_of
-from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text
+from usv_formation.bag.definitions import DELIMITER, dependencies, full_definition, msg_text, stamp_reader
 from usv_formation.bag.reader import BagError, bag_pieces, read_bag
 from usv_formation.bag.topics import DIAGNOSTICS, expected_topics, selected_topics
 from usv_formation.bag.writer import BagWriter
 from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
-from usv_formation.nodes.recorder_node import RecorderNode, StepProgress, cdr_stamp_ns, stamp_reader
+from usv_formation.nodes.recorder_node import RecorderNode, StepProgress
+from usv_transport.cdr import stamp_ns as cdr_stamp_ns
 from usv_formation.scenario import load_scenario
 from usv_transport.node import NodeSetupError
 from usv_transport.messages import TRUTH_FIELDS

@@ -176,13 +176,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     (out / "scenarios").mkdir(exist_ok=True)
     robust = read_scenario_data(source)
-    bases = {}
     leader = [] if args.base_leader else ([(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
                                           + list(FORMATION_LEADER_OPTIONS.items()))
     sway = formation_sway(robust)
     for key, value in sway + leader + tried:
         robust = with_controller(robust, key, value)
-    bases["circle"] = out / "scenarios" / f"{source.stem}_formation.yaml"      # the file with them
+    bases = {"circle": out / "scenarios" / f"{source.stem}_formation.yaml"}    # the file with them
     bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
     if "wide" in args.paths:
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"

@@ -17,7 +17,7 @@ from __future__ import annotations
 import re
 import socket
 
-from usv_transport.cdr import marker_array_stamp_ns, stamp_ns
+from .bag.definitions import stamp_reader
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765      # Foxglove's default port
 DEFAULT_PERIOD_S = 0.1        # at most one message per topic every this much simulation time
@@ -41,10 +41,11 @@ def served_topics(scenario, fleet: str = "") -> dict[str, str]:
     return {t: ty for t, ty in expected_topics(scenario, fleet)[0].items() if served(t)}
 
 
-def cdr_stamp_ns(data: bytes, type_name: str = "") -> int:
-    """A message's header stamp (usv_transport.cdr.stamp_ns); for a MarkerArray (no header of
-    its own), its first marker's, after the array's length (-1 for an empty array)."""
-    return marker_array_stamp_ns(data) if type_name.endswith("MarkerArray") else stamp_ns(data)
+def cdr_stamp_ns(data: bytes, type_name: str) -> int:
+    """A served message's stamp, as the recorder reads it (bag.definitions.stamp_reader: its
+    header's; a MarkerArray's first marker's); -1 for an empty array or an unstamped type."""
+    read = stamp_reader(type_name)
+    return read(data) if read is not None else -1
 
 
 class Decimator:

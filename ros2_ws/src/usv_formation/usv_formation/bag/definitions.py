@@ -14,6 +14,8 @@ from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
+from usv_transport.cdr import marker_array_stamp_ns, stamp_ns
+
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
               "int32", "uint32", "int64", "uint64", "string", "wstring"}
 FIELD_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:<=\d+)?(?:\[[^\]]*\])?\s+[a-zA-Z]")
@@ -44,6 +46,21 @@ def msg_text(type_name: str) -> str:
     if not path.is_file():
         raise DefinitionNotFound(f"no {path} for '{type_name}'")
     return path.read_text()
+
+
+@functools.lru_cache(maxsize=None)
+def stamp_reader(type_name: str):
+    """How to read a message's stamp from its CDR bytes: a type whose first field is a
+    Header or a builtin Time has it at offset 4 (usv_transport.cdr.stamp_ns); a MarkerArray
+    (no header of its own: the scene) has its first marker's (marker_array_stamp_ns, -1 when
+    empty); any other type none (None)."""
+    if normalize(type_name) == "visualization_msgs/msg/MarkerArray":
+        return marker_array_stamp_ns
+    for line in msg_text(type_name).splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            return stamp_ns if line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time") else None
+    return None
 
 
 def dependencies(type_name: str) -> list[str]:

@@ -60,31 +60,16 @@ from std_msgs.msg import Bool, UInt64
 from usv_formation.scenario import ScenarioError, load_scenario
 from usv_transport.node import (DeclaredParameters, NodeSetupError, bounded_shutdown, make_executor, pop_executor_arg,
                                   sched_policy, spin_until_done)
-from usv_transport.cdr import marker_array_stamp_ns, stamp_ns as cdr_stamp_ns
 from usv_transport.parent import exit_with_parent
 from usv_transport.qos import LATCHED, PUBLISH_QOS
 
-from ..bag.definitions import msg_text, normalize
+from ..bag.definitions import normalize, stamp_reader
 from ..bag.reader import message_class
 from ..bag.topics import FLEET, selected_topics, topic_filter
 from ..bag.writer import BagWriter
 
 MATCH_SETTLE_S = 1.0
 POLL_AFTER_S = 0.25   # a per-step topic silent this long while behind is taken from its reader
-
-def stamp_reader(type_name: str):
-    """How to read a message's stamp from its CDR bytes: a type whose first field is a
-    Header or a builtin Time has it at offset 4 (cdr_stamp_ns); a MarkerArray (no header of
-    its own, the scene) has its first marker's (marker_array_stamp_ns, -1 when empty); any
-    other type none (None: it is logged at the newest stamp seen)."""
-    if normalize(type_name) == "visualization_msgs/msg/MarkerArray":
-        return marker_array_stamp_ns
-    for line in msg_text(type_name).splitlines():
-        line = line.split("#", 1)[0].strip()
-        if line:
-            return cdr_stamp_ns if line.split()[0] in ("std_msgs/Header", "Header", "builtin_interfaces/Time") else None
-    return None
-
 
 class StepProgress:
     """How far the recorder has written the per-step topics, for the simulator's hold.
@@ -174,7 +159,7 @@ class RecorderNode(Node):
                                  scenario_file=path)
         self.sim_now = 0
         self._last: dict[str, bytes] = {}
-        self._stamp_of: dict = {}       # topic -> stamp_reader(its type)
+        self._stamp_of: dict = {}       # topic -> bag.definitions.stamp_reader(its type)
         self.subs = {}
         for topic, type_name in self.topics.items():
             self._subscribe(topic, type_name, PUBLISH_QOS)
