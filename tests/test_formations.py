@@ -51,11 +51,33 @@ def test_the_formation_leader_has_gentler_guidance_unless_base_leader(tmp_path):
     rep = json.loads((out / "formations.json").read_text())
     assert rep["leader_gains"] == formations.FORMATION_LEADER_GAINS
     assert rep["leader_options"] == formations.FORMATION_LEADER_OPTIONS
+    assert rep["wide_leader_options"] == formations.FORMATION_WIDE_LEADER_OPTIONS
     out = tmp_path / "b"
     assert formations.main(common + ["--base-leader", "--out", str(out)]) == 0
     for name in ("circle_line2", "wide_line2"):
         s = load_scenario(out / "scenarios" / f"{name}.yaml")
         assert s.leader.gains == robust["vessels"][0]["gains"] and s.controller["leader_approach_gain"] == 1.0
+        assert s.controller["leader_position_integral"] == robust["controller"]["leader_position_integral"]
+
+
+def test_the_wide_circle_leader_has_a_gentler_integral_and_with_comes_after(tmp_path):
+    """On the wide circle the formation's leader takes FORMATION_WIDE_LEADER_OPTIONS (its
+    integral of the path error); on case 1's circle it keeps the robust file's; a --with of
+    the option sets it on both paths."""
+    robust = read_scenario_data(formations.robust_file("_robust_rtk"))
+    k_i = robust["controller"]["leader_position_integral"]
+    assert formations.FORMATION_WIDE_LEADER_OPTIONS["leader_position_integral"] < k_i
+    common = ["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "circle", "wide", "--duration", "2",
+              "--condition", "plant_error", "--workers", "1"]
+    out = tmp_path / "f"
+    assert formations.main(common + ["--out", str(out)]) == 0
+    control = {n: load_scenario(out / "scenarios" / f"{n}.yaml").controller for n in ("circle_line2", "wide_line2")}
+    assert control["circle_line2"]["leader_position_integral"] == k_i
+    assert all(control["wide_line2"][k] == v for k, v in formations.FORMATION_WIDE_LEADER_OPTIONS.items())
+    out = tmp_path / "w"
+    assert formations.main(common + ["--with", "leader_position_integral=0.02", "--out", str(out)]) == 0
+    for name in ("circle_line2", "wide_line2"):
+        assert load_scenario(out / "scenarios" / f"{name}.yaml").controller["leader_position_integral"] == 0.02
 
 
 def test_every_vessel_takes_the_formation_sway_settings_and_with_comes_after(tmp_path):
@@ -77,6 +99,25 @@ def test_every_vessel_takes_the_formation_sway_settings_and_with_comes_after(tmp
     out = tmp_path / "w"
     assert formations.main(common + ["--with", f"observer_bandwidth={list(bw)}", "--out", str(out)]) == 0
     assert list(load_scenario(out / "scenarios" / "wide_line2.yaml").controller["observer_bandwidth"]) == bw
+
+
+def test_the_heading_bias_floor_is_the_farthest_slot_times_the_bias_quantiles(tmp_path):
+    """A slot L_max from the leader turns with the leader's heading bias b ~ N(0, bias_std^2):
+    |b| L_max at the median (0.6745 bias_std) and 90th percentile (1.6449 bias_std) of the
+    draws; zero with the exact state (condition plant_error, whatever sensors the file has)."""
+    import math
+    common = ["--runs", "1", "--followers", "2", "--shapes", "line", "--paths", "wide", "--duration", "2",
+              "--workers", "1"]
+    bias = 0.1 * math.pi / 180.0                                 # the rtk preset's heading bias_std
+    out = tmp_path / "r"
+    assert formations.main(common + ["--condition", "rtk", "--out", str(out)]) == 0
+    row = json.loads((out / "formations.json").read_text())["table"][0]
+    assert row["bias_floor_median_m"] == pytest.approx(0.6745 * 5.0 * bias)     # slots (0, +-5 m)
+    assert row["bias_floor_p90_m"] == pytest.approx(1.6449 * 5.0 * bias)
+    out = tmp_path / "p"
+    assert formations.main(common + ["--condition", "plant_error", "--out", str(out)]) == 0
+    row = json.loads((out / "formations.json").read_text())["table"][0]
+    assert row["bias_floor_median_m"] == row["bias_floor_p90_m"] == 0.0
 
 
 @pytest.mark.parametrize("args, expect", [(["--runs", "0"], "--runs must be in 1..100000"),

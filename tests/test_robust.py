@@ -1,11 +1,12 @@
 """The robust scenarios (docs/robust.md): the paper's cases with other options and gains only,
 and scripts/levers.sh's table."""
 import json
+from pathlib import Path
 
 import pytest
 
 from usv_formation import levers
-from usv_formation.scenario import load_scenario, read_scenario_data
+from usv_formation.scenario import load_scenario, parse_scenario, read_scenario_data
 
 from refusals import assert_refused
 
@@ -356,3 +357,16 @@ def test_the_split_table_scores_the_followers_apart_from_the_leader():
     assert s["leader_rms_median_m"] == 1.5 and s["followers_settle_p99_s"] == float("inf")
     # a file's sensors preset by name is replaced by the condition's mapping
     assert merged({"sensors": "rtk"}, CONDITIONS["moving_base"])["sensors"]["gnss"] == {"moving_base": True}
+
+
+def test_the_exact_state_conditions_drop_a_files_sensors():
+    """`ideal` and `plant_error` are the exact state (docs/comparison.md), also on a file tuned
+    on RTK sensing: its sensors and EKF give way; the sensing conditions keep or set theirs."""
+    from usv_formation.montecarlo import CONDITIONS, merged
+    data = read_scenario_data(Path(__file__).resolve().parents[1] / "scenarios" / "circle_parallel_robust_rtk.yaml")
+    for cond, preset, estimator in (("ideal", "ideal", "none"), ("plant_error", "ideal", "none"),
+                                    ("rtk", "rtk", "ekf"), ("standalone", "standalone", "ekf")):
+        s = parse_scenario(merged(data, CONDITIONS[cond]), cond)
+        assert (s.sensors.preset, s.controller["estimator"]) == (preset, estimator), cond
+        assert s.controller["observer_bandwidth"] == tuple(data["controller"]["observer_bandwidth"])
+    assert parse_scenario(merged(data, CONDITIONS["plant_error"]), "p").plant_error["mass"] == 0.2

@@ -9,14 +9,16 @@ followers in a V or line abreast, `--spacing` between neighbouring slots) from a
 configuration of case 1 (scenarios/circle_parallel_robust_rtk.yaml, tuned on RTK sensing, or
 `--robust _robust`: circle_parallel_robust.yaml; its controller, and its leader's and first
 follower's gains and limits), the leader with gentler guidance gains and a stiffer approach
-(FORMATION_LEADER_GAINS, FORMATION_LEADER_OPTIONS below; `--base-leader`: the file's own),
+(FORMATION_LEADER_GAINS, FORMATION_LEADER_OPTIONS below, on the wide circle also
+FORMATION_WIDE_LEADER_OPTIONS, a gentler integral; `--base-leader`: the file's own),
 every vessel with a quieter sway estimate (FORMATION_SWAY, with `--base-leader` too):
   circle  case 1's path (radius 20 m at 0.05 rad/s), the robust file itself;
   wide    scenarios/wide_circle.yaml's path (radius 100 m at 0.005 rad/s), its start and
           duration, with the robust file's controller options, sensors, gains and limits.
 Then N Monte Carlo runs of each (seeds 0 .. N-1) in `--condition` (montecarlo.CONDITIONS,
 default rtk): the converged share, the steady formation RMS median and 90th percentile, and
-the settling time's 90th percentile.  A formation is feasible when every slot's speed
+the settling time's 90th percentile; and the floor the leader's heading bias alone puts under
+that RMS (heading_bias_floor).  A formation is feasible when every slot's speed
 along the path (eq. 6 on the reference path's pose) stays within the top speed the surge
 limit gives each follower (tau_u_max = d11 u + d11_abs u^2, calm water); an infeasible one
 is not run ("where feasible" in the targets) and its row says what it needs.  Prints the
@@ -58,6 +60,15 @@ SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 # closer against the yaw disturbance's 0.5 rad/s swing, which moves every slot by L times it.
 FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0, "lambda2": 60.0}
 FORMATION_LEADER_OPTIONS = {"leader_approach_gain": 4.0, "leader_approach_s": 30.0}
+# On the wide circle that leader's integral of its path error (dssmc.py's position_integral,
+# given to the leader only) at 0.005 1/s^2 instead of the file's 0.045.  Near the path its
+# error follows e'' + k_p e' + k_i e = 0 with k_p = k / sqrt(C): the file's leader has
+# k_p = 0.35 1/s (k2), a damping ratio k_p / (2 sqrt(k_i)) of 0.82; the gentler guidance
+# above, k_p = 0.11 1/s, would leave 0.25, a resonance near 0.03 Hz that its sensors' noise
+# excites and every slot feels as L times a heading swing.  0.005 gives it 0.75 again.  On
+# case 1's circle (1 m/s in a 20 m turn) the file's integral holds the formations closer, and
+# it keeps it (docs/robust.md, "Larger formations").
+FORMATION_WIDE_LEADER_OPTIONS = {"leader_position_integral": 0.005}
 # Every vessel of a generated formation, leader included (`--base-leader` too): the sway
 # element of two controller vectors, the file's others kept.  The observer's sway channel
 # (eq. 9-11, its estimate in v'_f) at 0.03 1/s instead of 0.15, and the EKF's sway
@@ -128,15 +139,36 @@ def slot_speeds(scenario: Scenario, samples: int = 400) -> np.ndarray:
     return best
 
 
+# |b| for b ~ N(0, s^2) is below 0.6745 s in half the draws and below 1.6449 s in 90 % of them
+HALF_NORMAL_MEDIAN, HALF_NORMAL_P90 = 0.6745, 1.6449
+
+
+def heading_bias_floor(scenario: Scenario) -> tuple[float, float]:
+    """The steady formation RMS [m] that the leader's heading bias alone leaves, at the median
+    and the 90th percentile of the runs.  A follower's slot turns with the leader's heading
+    (eq. 6), and the leader's dual-antenna heading carries a constant bias b ~ N(0, bias_std^2)
+    (sensors.py) that no estimator can tell from the heading itself; the followers steer on
+    slots turned by b, so the farthest one, L_max from the leader, sits about L_max |b| off its
+    true slot on average, and the formation RMS (the worst vessel's) can hardly be less (its
+    own errors add to that mean, not cancel it, but for its GNSS bias).  0 with exact state."""
+    if scenario.sensors.ideal:
+        return 0.0, 0.0
+    reach = max(math.hypot(*f.offset) for f in scenario.followers) * scenario.sensors.heading.bias_std
+    return HALF_NORMAL_MEDIAN * reach, HALF_NORMAL_P90 * reach
+
+
 def formation_row(data: dict, source: str, runs: int, condition: str, workers: int) -> dict:
     s = parse_scenario(data, source)
     need = slot_speeds(s)
     top = np.array([top_speed(s, f) for f in s.followers])
+    sensed = merged(data, CONDITIONS[condition])
+    floor = heading_bias_floor(parse_scenario(sensed, source))
     row = {"vessels": len(s.vessels), "slot_speed_max_mps": float(need.max()),
-           "top_speed_mps": float(top.min()), "feasible": bool((need <= top).all())}
+           "top_speed_mps": float(top.min()), "feasible": bool((need <= top).all()),
+           "bias_floor_median_m": floor[0], "bias_floor_p90_m": floor[1]}
     if not row["feasible"]:
         return row
-    results, _ = run_seeds(merged(data, CONDITIONS[condition]), source, list(range(runs)), None, workers)
+    results, _ = run_seeds(sensed, source, list(range(runs)), None, workers)
     return {**row, **mc_summary(results, s.band_m)}
 
 
@@ -153,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="case 1's robust file: circle_parallel_robust_rtk.yaml (default) or circle_parallel_robust.yaml")
     ap.add_argument("--base-leader", action="store_true",
                     help="the leader with the robust file's gains and options (default: FORMATION_LEADER_GAINS, "
-                         "gentler guidance, and FORMATION_LEADER_OPTIONS, a stiffer approach)")
+                         "gentler guidance, FORMATION_LEADER_OPTIONS, a stiffer approach, and on the wide circle "
+                         "FORMATION_WIDE_LEADER_OPTIONS, a gentler integral; FORMATION_SWAY applies either way)")
     ap.add_argument("--with", dest="tried", action="append", default=[], metavar="KEY=VALUE",
                     help="the robust file with controller.KEY set to VALUE (YAML), or a gain: gains.NAME (every "
                          "vessel's), leader.gains.NAME, followers.gains.NAME; after the formation leader's gains; "
@@ -183,12 +216,15 @@ def main(argv: list[str] | None = None) -> int:
         robust = with_controller(robust, key, value)
     bases = {"circle": out / "scenarios" / f"{source.stem}_formation.yaml"}    # the file with them
     bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
+    wide_leader = [] if args.base_leader else list(FORMATION_WIDE_LEADER_OPTIONS.items())
     if "wide" in args.paths:
+        wide = robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml"))
+        for key, value in wide_leader + tried:        # --with after the wide circle's leader too
+            wide = with_controller(wide, key, value)
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
-        bases["wide"].write_text(yaml.safe_dump(robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml")),
-                                                sort_keys=False))
-    lines = ["| path | shape | followers | slot speed max / top speed [m/s] | MC converged | MC RMS median [m] | "
-             "MC RMS p90 [m] | MC settle p90 [s] |", "|" + "---|" * 8]
+        bases["wide"].write_text(yaml.safe_dump(wide, sort_keys=False))
+    lines = ["| path | shape | followers | slot speed max / top speed [m/s] | heading-bias floor median / p90 [m] | "
+             "MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] |", "|" + "---|" * 9]
     print("\n".join(lines), flush=True)
     table = []
     for path in args.paths:
@@ -206,10 +242,11 @@ def main(argv: list[str] | None = None) -> int:
                     return 2
                 table.append({"path": path, "shape": shape, "followers": n, **r})
                 speeds = f"{r['slot_speed_max_mps']:.2f} / {r['top_speed_mps']:.2f}"
+                floor = f"{r['bias_floor_median_m']:.4f} / {r['bias_floor_p90_m']:.4f}"
                 if not r["feasible"]:
-                    lines.append(f"| {path} | {shape} | {n} | {speeds} | infeasible: not run | | | |")
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {floor} | infeasible: not run | | | |")
                 else:
-                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {r['converged'] * 100:.1f} % | "
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {floor} | {r['converged'] * 100:.1f} % | "
                                  f"{fmt(r['rms_median_m'], '.4f', 'diverged')} | {fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
                                  f"{fmt(r['settle_p90_s'], '.1f', 'never')} |")
                 print(lines[-1], flush=True)
@@ -217,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / "formations.json").write_text(json.dumps(
         {"runs": args.runs, "condition": args.condition, "robust": args.robust, "spacing_m": args.spacing,
          "leader_gains": {} if args.base_leader else FORMATION_LEADER_GAINS,
-         "leader_options": {} if args.base_leader else FORMATION_LEADER_OPTIONS, "sway": dict(sway),
+         "leader_options": {} if args.base_leader else FORMATION_LEADER_OPTIONS,
+         "wide_leader_options": dict(wide_leader), "sway": dict(sway),
          "with": dict(tried),
          "table": [{k: finite(v) for k, v in row.items()} for row in table]}, indent=2) + "\n")
     print(f"\n{args.runs} Monte Carlo runs per row, condition {args.condition}; wrote {out}/formations.json")

@@ -75,9 +75,11 @@ SEA = {"environment": {"current": {"speed": 0.06, "direction": 0.785398163397448
                                 "gust_time_constant": 5.0},
                        "waves": {"significant_height": 0.03, "peak_period": 1.0, "direction": 1.0471975511965976}}}
 _NO_PLANT_ERROR = {"plant_error": {"mass": 0.0, "damping": 0.0}}
+# the exact state, whatever sensors the file has (a file tuned on RTK sensing too)
+_EXACT = {"sensors": "ideal", "controller": {"estimator": "none"}}
 CONDITIONS = {
-    "ideal": {**DEFAULT_DRAWS, **_NO_PLANT_ERROR},          # exact state; random phases and starts
-    "plant_error": DEFAULT_DRAWS,                             # and +-20 % masses and damping
+    "ideal": {**DEFAULT_DRAWS, **_NO_PLANT_ERROR, **_EXACT},  # exact state; random phases and starts
+    "plant_error": {**DEFAULT_DRAWS, **_EXACT},               # and +-20 % masses and damping
     "rtk": {**DEFAULT_DRAWS, **_RTK},                         # RTK GNSS, heading, gyro, EKF
     "standalone": {**DEFAULT_DRAWS, "sensors": "standalone", "controller": {"estimator": "ekf"}},
     # standalone receivers, the followers' on a moving-base RTK to the leader's
