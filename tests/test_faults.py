@@ -162,7 +162,9 @@ def test_stopped_recorder_holds_the_simulator(tmp_path, scenario, priority):
     out = tmp_path / "out"
     sim_log = out / "logs" / "simulator.log"
     with private_domain() as domain:
-        run = _start_run(scen, out, domain, env=priority)
+        # a progress line each second: on an idle machine the 40 s run can end in 3.4 s, before
+        # the default first line at 5 s (a fresh-clone CI waited for it in vain)
+        run = _start_run(scen, out, domain, env={**priority, "USV_PROGRESS_PERIOD": "1"})
         try:
             _wait_log(sim_log, "real-time factor")                     # stepping
             recorder = _pids(f"lib/usv_formation/recorder .*scenario:={scen}")
