@@ -38,8 +38,6 @@ import yaml
 from usv_sim.core.scenario import Scenario, VesselSpec
 
 from .cli import caller_path, out_folder
-from .core.dssmc import ControllerConfig
-from .core.estimator import ACCEL_NOISE
 from .core.formation import make_path
 from .generate import generate
 from .levers import ROBUST_SUFFIXES, fmt, mc_summary, parse_with, with_controller
@@ -61,11 +59,13 @@ SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0, "lambda2": 60.0}
 FORMATION_LEADER_OPTIONS = {"leader_approach_gain": 4.0, "leader_approach_s": 30.0}
 # On the wide circle that leader's integral of its path error (dssmc.py's position_integral,
-# given to the leader only) at 0.005 1/s^2 instead of the file's 0.045.  Near the path its
-# error follows e'' + k_p e' + k_i e = 0 with k_p = k / sqrt(C): the file's leader has
+# given to the leader only) at 0.005 1/s^2 instead of the file's 0.045.  Near the path, eq. (18)
+# with the integral makes its error follow e'' + k_p e' + k_i e = 0, k_p = k / sqrt(C) (W about
+# sqrt(C)): the file's leader has
 # k_p = 0.35 1/s (k2), a damping ratio k_p / (2 sqrt(k_i)) of 0.82; the gentler guidance
-# above, k_p = 0.11 1/s, would leave 0.25, a resonance near 0.03 Hz that its sensors' noise
-# excites and every slot feels as L times a heading swing.  0.005 gives it 0.75 again.  On
+# above, k_p = 0.11 1/s, would leave 0.25, a resonance near 0.03 Hz (that its sensors' noise
+# excites it is inferred, not measured term by term; docs/robust.md measures what the setting
+# does) and every slot feels L times a heading swing.  0.005 gives it 0.75 again.  On
 # case 1's circle (1 m/s in a 20 m turn) the file's integral holds the formations closer, and
 # it keeps it (docs/robust.md, "Larger formations").
 FORMATION_WIDE_LEADER_OPTIONS = {"leader_position_integral": 0.005}
@@ -97,17 +97,22 @@ def robust_on_wide(robust: dict, wide: dict) -> dict:
     return out
 
 
-def formation_sway(robust: dict) -> list:
-    """FORMATION_SWAY as --with pairs: each vector the robust file's (or the default's) with
-    its sway element (index 1) replaced."""
-    defaults = {"observer_bandwidth": list(ControllerConfig().observer_bandwidth),
-                "estimator_accel_noise": list(ACCEL_NOISE)}
+def formation_sway(controller: dict) -> list:
+    """FORMATION_SWAY as --with pairs: each vector of the robust file's parsed controller (its
+    own, or the default the parser gives) with its sway element (index 1) replaced."""
     out = []
     for key, sway in FORMATION_SWAY.items():
-        vector = [float(x) for x in robust.get("controller", {}).get(key, defaults[key])]
+        vector = [float(x) for x in controller[key]]
         vector[1] = sway
         out.append((key, vector))
     return out
+
+
+def with_all(data: dict, pairs: list) -> dict:
+    """Scenario data with every (key, value) of `pairs` set in order (levers.with_controller)."""
+    for key, value in pairs:
+        data = with_controller(data, key, value)
+    return data
 
 
 def top_speed(scenario: Scenario, vessel: VesselSpec) -> float:
@@ -158,11 +163,11 @@ def heading_bias_floor(scenario: Scenario) -> tuple[float, float]:
 
 
 def formation_row(data: dict, source: str, runs: int, condition: str, workers: int) -> dict:
-    s = parse_scenario(data, source)
+    sensed = merged(data, CONDITIONS[condition])     # the condition changes the sensors, not path or hull
+    s = parse_scenario(sensed, source)
     need = slot_speeds(s)
     top = np.array([top_speed(s, f) for f in s.followers])
-    sensed = merged(data, CONDITIONS[condition])
-    floor = heading_bias_floor(parse_scenario(sensed, source))
+    floor = heading_bias_floor(s)
     row = {"vessels": len(s.vessels), "slot_speed_max_mps": float(need.max()),
            "top_speed_mps": float(top.min()), "feasible": bool((need <= top).all()),
            "bias_floor_median_m": floor[0], "bias_floor_p90_m": floor[1]}
@@ -211,18 +216,15 @@ def main(argv: list[str] | None = None) -> int:
     robust = read_scenario_data(source)
     leader = [] if args.base_leader else ([(f"leader.gains.{k}", v) for k, v in FORMATION_LEADER_GAINS.items()]
                                           + list(FORMATION_LEADER_OPTIONS.items()))
-    sway = formation_sway(robust)
-    for key, value in sway + leader + tried:
-        robust = with_controller(robust, key, value)
-    bases = {"circle": out / "scenarios" / f"{source.stem}_formation.yaml"}    # the file with them
-    bases["circle"].write_text(yaml.safe_dump(robust, sort_keys=False))
     wide_leader = [] if args.base_leader else list(FORMATION_WIDE_LEADER_OPTIONS.items())
+    sway = formation_sway(parse_scenario(robust, str(source)).controller)
+    formation = with_all(robust, sway + leader)           # every path's settings; --with comes last
+    bases = {"circle": out / "scenarios" / f"{source.stem}_formation.yaml"}
+    bases["circle"].write_text(yaml.safe_dump(with_all(formation, tried), sort_keys=False))
     if "wide" in args.paths:
-        wide = robust_on_wide(robust, read_scenario_data(SCENARIOS / "wide_circle.yaml"))
-        for key, value in wide_leader + tried:        # --with after the wide circle's leader too
-            wide = with_controller(wide, key, value)
+        wide = robust_on_wide(formation, read_scenario_data(SCENARIOS / "wide_circle.yaml"))
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
-        bases["wide"].write_text(yaml.safe_dump(wide, sort_keys=False))
+        bases["wide"].write_text(yaml.safe_dump(with_all(wide, wide_leader + tried), sort_keys=False))
     lines = ["| path | shape | followers | slot speed max / top speed [m/s] | heading-bias floor median / p90 [m] | "
              "MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] |", "|" + "---|" * 9]
     print("\n".join(lines), flush=True)
