@@ -24,7 +24,7 @@ from usv_formation.core.runner import SERIES, run_headless
 from usv_formation.inprocess import run_graph
 from usv_formation.nodes.follower_node import FollowerNode
 from usv_formation.nodes.recorder_node import RecorderNode, StepProgress
-from usv_transport.cdr import stamp_ns as cdr_stamp_ns
+from usv_transport.cdr import stamp_ns
 from usv_formation.scenario import load_scenario
 from usv_transport.node import NodeSetupError
 from usv_transport.messages import TRUTH_FIELDS
@@ -151,7 +151,7 @@ def test_messages_the_executor_is_not_told_of_are_taken_from_the_reader(tmp_path
 
     def deaf_from_50(node, t, data):
         on_message(node, t, data)
-        if t == topic and "node" not in seen and cdr_stamp_ns(data) >= 500_000_000:
+        if t == topic and "node" not in seen and stamp_ns(data) >= 500_000_000:
             seen["node"] = node
             node._subscriptions.remove(node.subs[t])     # the executor forgets it; rcl keeps it
             node._wake_executor()

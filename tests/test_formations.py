@@ -17,6 +17,7 @@ def test_the_table_has_a_row_per_path_shape_and_size(tmp_path):
         ("circle", 2, 3), ("circle", 3, 4), ("wide", 2, 3), ("wide", 3, 4)]
     for r in rep["table"]:
         assert 0.0 <= r["converged"] <= 1.0 and (r["rms_median_m"] is None or r["rms_median_m"] > 0)
+        assert len(r["headroom_by_seed_mps"]) == 2 and r["headroom_min_mps"] == min(r["headroom_by_seed_mps"])
     # the wide circle's path with the robust file's controller and gains
     wide = load_scenario(out / "scenarios" / "wide_line3.yaml")
     robust = read_scenario_data(formations.robust_file("_robust_rtk"))
@@ -142,3 +143,23 @@ def test_slot_speeds_and_the_surge_limit_say_which_formations_are_feasible(tmp_p
                             "--duration", "4", "--workers", "1", "--out", str(out)]) == 0
     row = json.loads((out / "formations.json").read_text())["table"][0]
     assert not row["feasible"] and row["slot_speed_max_mps"] > row["top_speed_mps"] and "converged" not in row
+
+
+def test_the_drawn_headroom_is_each_runs_top_speed_on_its_drawn_damping_less_the_slot_speed(circle_path):
+    """Without plant error every seed's headroom is the nominal top speed (1.814 m/s) less the
+    fastest slot's 1.25 m/s; with it, a seed's headroom follows the damping that seed draws
+    for its followers (world.plant_parts), here computed again by hand from d11 and d11_abs."""
+    import dataclasses
+    import math
+    from usv_sim.core.world import plant_parts
+    case1 = load_scenario(circle_path)
+    need = formations.slot_speeds(case1)
+    exact = dataclasses.replace(case1, plant_error={"mass": 0.0, "damping": 0.0})
+    assert formations.drawn_headroom(exact, [0, 1], need) == pytest.approx([1.8142 - 1.25] * 2, abs=1e-3)
+    drawn = dataclasses.replace(case1, plant_error={"mass": 0.2, "damping": 0.2})
+    headroom = formations.drawn_headroom(drawn, [0, 1, 2], need)
+    assert len(set(headroom)) == 3
+    for seed, h in zip([0, 1, 2], headroom):
+        params = plant_parts(dataclasses.replace(drawn, seed=seed)).params[1:]
+        top = [(-p.d11 + math.sqrt(p.d11 ** 2 + 4 * p.d11_abs * 30.0)) / (2 * p.d11_abs) for p in params]
+        assert h == pytest.approx(min(t - n for t, n in zip(top, need)))

@@ -201,3 +201,31 @@ def test_a_script_reads_a_relative_path_from_where_it_was_run(repo, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.startswith("recording by topic set: straight_triangle, 1 s per run, 1 rounds")
+
+
+def test_reference_error_splits_each_followers_steady_error(repo, tmp_path):
+    """--reference-error: each follower's steady formation RMS (the metrics' own) beside the
+    RMS distance of the slot it steers to from its true slot and its tracking RMS.  On the
+    exact state the slot it steers to is the true one (0, and tracking = formation); on RTK
+    sensing through the EKF it is not, and the formation RMS stays within the two's sum."""
+    from usv_formation.core.runner import run_headless
+    from usv_formation.headless import reference_table
+    from usv_formation.scenario import load_scenario
+    exact = _short_case_2(repo, tmp_path)
+    rtk = tmp_path / "rtk.yaml"
+    rtk.write_text("base: short.yaml\nsensors: rtk\ncontroller: {estimator: ekf}\n")
+    for path, sensed in ((exact, False), (rtk, True)):
+        result = run_headless(load_scenario(path))
+        rows = [line.split("|")[1:-1] for line in reference_table(result).splitlines() if line.startswith("| follower_")]
+        assert [r[0].strip() for r in rows] == ["follower_1", "follower_2"]
+        for name, form, ref, track in rows:
+            ref_rms, ref_steady = map(float, ref.split("/"))
+            form, track = float(form), float(track)
+            assert form == pytest.approx(result.metrics["vessels"][name.strip()]["formation_steady_rms_error_m"],
+                                         abs=1e-4)
+            if sensed:
+                assert ref_rms > 1e-3 and ref_steady <= ref_rms and form <= ref_rms + track + 1e-4
+            else:
+                assert ref_rms < 1e-9 and track == pytest.approx(form, abs=1e-4)
+    r = _run(repo, exact, "--out", tmp_path / "out", "--quiet", "--reference-error")
+    assert r.returncode == 0 and "its reference off the true slot" in r.stdout, r.stderr

@@ -163,6 +163,36 @@ def test_the_heading_filter_passes_a_steady_turn_and_smooths_jitter():
 
 
 @pytest.mark.unit
+@pytest.mark.parametrize("T, gain, lag_deg, miss", [(0.776, 1.10, 4.6, 0.13), (3.0, 0.973, 41.0, 0.69)])
+def test_the_tracker_answers_a_yaw_swing_as_its_transfer_function_says(T, gain, lag_deg, miss):
+    """docs/robust.md, "The complementary heading filter in case 1": at the leader's 0.5 rad/s
+    yaw swing the tracker form's (2ws + w^2)/(s + w)^2 has these gains, lags and misses
+    |H - 1| (the formula, then the filter itself: a sine through it, fitted after the
+    transient); the complementary form, given the swing's own rate, passes it whole."""
+    import math
+
+    import numpy as np
+
+    from usv_formation.core.formation import HeadingFilter
+    from usv_formation.core.geometry import LeaderState
+    w, s = 1.0 / T, 0.5j
+    H = (2 * w * s + w * w) / (s + w) ** 2
+    assert abs(H) == pytest.approx(gain, abs=0.005) and abs(H - 1) == pytest.approx(miss, abs=0.005)
+    assert -math.degrees(np.angle(H)) == pytest.approx(lag_deg, abs=0.1)
+    dt, a = 0.01, 0.05
+    for form, expect in (("tracker", H), ("complementary", 1.0)):
+        f, t, out = HeadingFilter(T, dt, form), np.arange(0.0, 120.0, dt), []
+        for tk in t:
+            out.append(f(LeaderState(0.0, 0.0, a * math.sin(0.5 * tk), 1.0, 0.0, 0.5 * a * math.cos(0.5 * tk),
+                                     0.0, 0.0, 0.0)).psi)
+        keep = t >= 60.0                                    # the transient is gone by then
+        basis = np.stack([np.sin(0.5 * t[keep]), np.cos(0.5 * t[keep])], axis=1)
+        (c_sin, c_cos), *_ = np.linalg.lstsq(basis, np.array(out)[keep], rcond=None)
+        measured = (c_sin + 1j * c_cos) / a                 # a sin(wt) -> |H| a sin(wt + arg H)
+        assert abs(measured - expect) < 0.01, (form, measured, expect)
+
+
+@pytest.mark.unit
 def test_the_complementary_heading_filter_follows_a_turns_start_and_smooths_jitter():
     """A leader at rest that turns at 0.3 rad/s from 5 s to 10 s, its rate exact and its
     heading with 0.01 rad of jitter, through filters of T = 3.8 s: the complementary form

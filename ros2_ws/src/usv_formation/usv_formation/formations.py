@@ -21,12 +21,16 @@ the settling time's 90th percentile; and the floor the leader's heading bias alo
 that RMS (heading_bias_floor).  A formation is feasible when every slot's speed
 along the path (eq. 6 on the reference path's pose) stays within the top speed the surge
 limit gives each follower (tau_u_max = d11 u + d11_abs u^2, calm water); an infeasible one
-is not run ("where feasible" in the targets) and its row says what it needs.  Prints the
+is not run ("where feasible" in the targets) and its row says what it needs.  A feasible
+one's row also gives the least headroom over its runs (drawn_headroom: a follower's top speed
+on the plant the run draws, less its slot's speed), the rate at which its tightest follower
+closes a lag.  Prints the
 table as Markdown and writes DIR/formations.json and the generated scenarios to DIR/scenarios/.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -35,7 +39,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from usv_sim.core.model import VesselParams
 from usv_sim.core.scenario import Scenario, VesselSpec
+from usv_sim.core.world import plant_parts
 
 from .cli import caller_path, out_folder
 from .core.formation import make_path
@@ -54,8 +60,9 @@ SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 # "Larger formations").  Gains that gentle close its start error slowly, so it approaches
 # with them 4 times stiffer, easing to them over its first 30 s (dssmc.py's approach; the
 # soft start's smoothstep).  `--base-leader` keeps the robust file's own leader, without either.
-# lambda2 = 60 (the file's 30.1): a stiffer sway surface (eq. 25) holds the leader's heading
-# closer against the yaw disturbance's 0.5 rad/s swing, which moves every slot by L times it.
+# lambda2 = 60 (the file's 30.1): a stiffer sway surface (eq. 25), meant to hold the leader's
+# heading closer against the yaw disturbance's 0.5 rad/s swing, which moves every slot by L
+# times it (the intent; docs/robust.md measures the effect).
 FORMATION_LEADER_GAINS = {"k1": 3.0, "k2": 3.0, "C": 800.0, "lambda2": 60.0}
 FORMATION_LEADER_OPTIONS = {"leader_approach_gain": 4.0, "leader_approach_s": 30.0}
 # On the wide circle that leader's integral of its path error (dssmc.py's position_integral,
@@ -115,13 +122,29 @@ def with_all(data: dict, pairs: list) -> dict:
     return data
 
 
+def hull_top_speed(model: VesselParams, tau_u_max: float) -> float:
+    """The steady surge speed of full thrust in calm water [m/s]: tau_u_max = d11 u + d11_abs u^2
+    (eq. 2's damping)."""
+    if model.d11_abs == 0.0:
+        return tau_u_max / model.d11
+    return (-model.d11 + math.sqrt(model.d11 ** 2 + 4.0 * model.d11_abs * tau_u_max)) / (2.0 * model.d11_abs)
+
+
 def top_speed(scenario: Scenario, vessel: VesselSpec) -> float:
-    """The steady surge speed of the vessel's full thrust in calm water [m/s]:
-    tau_u_max = d11 u + d11_abs u^2 (eq. 2's damping, nominal model)."""
-    m, tau = scenario.model, vessel.limits.tau_u_max
-    if m.d11_abs == 0.0:
-        return tau / m.d11
-    return (-m.d11 + math.sqrt(m.d11 ** 2 + 4.0 * m.d11_abs * tau)) / (2.0 * m.d11_abs)
+    """hull_top_speed of the vessel on the nominal model."""
+    return hull_top_speed(scenario.model, vessel.limits.tau_u_max)
+
+
+def drawn_headroom(scenario: Scenario, seeds: list[int], need: np.ndarray) -> list[float]:
+    """Per seed, the least over the followers of the top speed of its plant as that seed draws
+    it (plant_error scales its damping; world.plant_parts) less its slot's speed `need` [m/s]:
+    the rate at which, at full thrust, the follower with the least to spare closes a lag."""
+    out = []
+    for seed in seeds:
+        params = plant_parts(dataclasses.replace(scenario, seed=int(seed))).params[1:]
+        top = np.array([hull_top_speed(p, f.limits.tau_u_max) for p, f in zip(params, scenario.followers)])
+        out.append(float((top - need).min()))
+    return out
 
 
 def slot_speeds(scenario: Scenario, samples: int = 400) -> np.ndarray:
@@ -173,8 +196,11 @@ def formation_row(data: dict, source: str, runs: int, condition: str, workers: i
            "bias_floor_median_m": floor[0], "bias_floor_p90_m": floor[1]}
     if not row["feasible"]:
         return row
-    results, _ = run_seeds(sensed, source, list(range(runs)), None, workers)
-    return {**row, **mc_summary(results, s.band_m)}
+    seeds = list(range(runs))
+    headroom = drawn_headroom(s, seeds, need)
+    results, _ = run_seeds(sensed, source, seeds, None, workers)
+    return {**row, "headroom_min_mps": min(headroom), "headroom_by_seed_mps": headroom,
+            **mc_summary(results, s.band_m)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -225,8 +251,9 @@ def main(argv: list[str] | None = None) -> int:
         wide = robust_on_wide(formation, read_scenario_data(SCENARIOS / "wide_circle.yaml"))
         bases["wide"] = out / "scenarios" / "wide_circle_robust.yaml"
         bases["wide"].write_text(yaml.safe_dump(with_all(wide, wide_leader + tried), sort_keys=False))
-    lines = ["| path | shape | followers | slot speed max / top speed [m/s] | heading-bias floor median / p90 [m] | "
-             "MC converged | MC RMS median [m] | MC RMS p90 [m] | MC settle p90 [s] |", "|" + "---|" * 9]
+    lines = ["| path | shape | followers | slot speed max / top speed [m/s] | least drawn headroom [m/s] | "
+             "heading-bias floor median / p90 [m] | MC converged | MC RMS median [m] | MC RMS p90 [m] | "
+             "MC settle p90 [s] |", "|" + "---|" * 10]
     print("\n".join(lines), flush=True)
     table = []
     for path in args.paths:
@@ -246,9 +273,10 @@ def main(argv: list[str] | None = None) -> int:
                 speeds = f"{r['slot_speed_max_mps']:.2f} / {r['top_speed_mps']:.2f}"
                 floor = f"{r['bias_floor_median_m']:.4f} / {r['bias_floor_p90_m']:.4f}"
                 if not r["feasible"]:
-                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {floor} | infeasible: not run | | | |")
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | | {floor} | infeasible: not run | | | |")
                 else:
-                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {floor} | {r['converged'] * 100:.1f} % | "
+                    lines.append(f"| {path} | {shape} | {n} | {speeds} | {r['headroom_min_mps']:.2f} | {floor} | "
+                                 f"{r['converged'] * 100:.1f} % | "
                                  f"{fmt(r['rms_median_m'], '.4f', 'diverged')} | {fmt(r['rms_p90_m'], '.4f', 'diverged')} | "
                                  f"{fmt(r['settle_p90_s'], '.1f', 'never')} |")
                 print(lines[-1], flush=True)

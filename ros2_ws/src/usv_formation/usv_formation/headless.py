@@ -1,11 +1,13 @@
-"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html] [--errors-at T ...] [--effort-until T]`:
+"""`simulate SCENARIO.yaml [--no-lvtd] [--out DIR] [--html] [--errors-at T ...] [--effort-until T]
+[--reference-error]`:
 the headless runner's command line.
 
 Writes DIR/metrics.json and DIR/timeseries.csv and prints the summary table; with --html
 also DIR/report.html (report.py: metrics, zoomable figures, the scenario, the command); with
 --errors-at, each vessel's formation error (the metrics' own: a follower's distance to its
 slot on the leader's true pose, the leader's to its reference point) at those times; with
---effort-until, each vessel's total variation of tau_u and tau_r from the start to that time.
+--effort-until, each vessel's total variation of tau_u and tau_r from the start to that time;
+with --reference-error, where each follower's steady formation error comes from (reference_table).
 Exit codes: 0 done, 2 bad input (scenario file or arguments), 3 the run diverged.
 """
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 from usv_sim.core.plant import DivergenceError
 from usv_formation.scenario import ScenarioError, load_scenario
 
-from usv_sim.core.metrics import formation_errors, summary_table, write_metrics
+from usv_sim.core.metrics import formation_errors, formation_slots, summary_table, write_metrics
 from .cli import out_folder
 from .core.runner import SERIES, run_headless, write_timeseries_csv
 
@@ -38,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="also print every vessel's formation error [m] at these times [s]")
     ap.add_argument("--effort-until", type=float, metavar="T", default=None,
                     help="also print every vessel's total variation of tau_u and tau_r from 0 to T [s]")
+    ap.add_argument("--reference-error", action="store_true",
+                    help="also print each follower's steady error split: the slot it steers to (from the leader's "
+                         "state as it has it) against its true slot, and its distance to the slot it steers to")
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -75,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         print(errors_table(result, args.errors_at))
     if args.effort_until is not None:
         print(effort_table(result, args.effort_until))
+    if args.reference_error:
+        print(reference_table(result))
     if args.html:
         from pathlib import Path
         from .report import command_line, run_report, traces_of_result
@@ -118,6 +125,30 @@ def effort_table(result, until: float) -> str:
     lines += [f"| {v.name} | {u:.1f} | {r:.1f} |" for v, (u, r) in zip(sc.vessels, tv)]
     return "\n".join(lines)
 
+
+def reference_table(result) -> str:
+    """A Markdown table over the metrics' steady window: each follower's formation error (to
+    its slot by eq. (6) on the leader's true pose) beside its two parts.  The reference: the
+    slot the follower steers to (eq. (6) on the leader's state as the follower has it: sensed,
+    estimated, filtered, sent over a link), its distance from the true slot, RMS and the
+    length of its mean (the part that stays, e.g. the leader's heading bias times L).  The
+    tracking: the follower's distance to that reference.  However well it tracks, the first
+    stays; the formation error is at most the sum of the two, and at least their difference."""
+    sc, m = result.scenario, result.metrics
+    n = min(len(result.t), int(np.floor((m["steady_window_s"] - 1e-9) / m["control_period_s"])) + 1)
+    win = result.series[-n:]
+    sx, sy = formation_slots(win[:, :, :6], np.array(sc.offsets))
+    xd = SERIES.index("x_d")
+    dx, dy = win[:, :, xd] - sx, win[:, :, xd + 1] - sy
+    rms = lambda a, b: np.sqrt(np.mean(a * a + b * b, axis=0))                       # noqa: E731
+    ref, ref_mean = rms(dx, dy), np.hypot(dx.mean(axis=0), dy.mean(axis=0))
+    track, form = rms(win[:, :, 0] - win[:, :, xd], win[:, :, 1] - win[:, :, xd + 1]), rms(win[:, :, 0] - sx,
+                                                                                      win[:, :, 1] - sy)
+    lines = [f"| follower | formation RMS [m] | its reference off the true slot: RMS / of it steady [m] | "
+             f"tracking RMS [m] |", "|---|---|---|---|"]
+    lines += [f"| {v.name} | {form[i]:.4f} | {ref[i]:.4f} / {ref_mean[i]:.4f} | {track[i]:.4f} |"
+              for i, v in enumerate(sc.vessels) if v.role == "follower"]
+    return f"steady window: the last {m['steady_window_s']:g} s\n" + "\n".join(lines)
 
 if __name__ == "__main__":
     sys.exit(main())
