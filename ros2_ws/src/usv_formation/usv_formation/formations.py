@@ -24,8 +24,8 @@ limit gives each follower (tau_u_max = d11 u + d11_abs u^2, calm water); an infe
 is not run ("where feasible" in the targets) and its row says what it needs.  A feasible
 one's row also gives the least headroom over its runs (drawn_headroom: a follower's top speed
 on the plant the run draws, less its slot's speed), the rate at which its tightest follower
-closes a lag.  Prints the
-table as Markdown and writes DIR/formations.json and the generated scenarios to DIR/scenarios/.
+closes a lag.  Prints the table as Markdown and writes DIR/formations.json and the
+generated scenarios to DIR/scenarios/.
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ import numpy as np
 from usv_sim.core.plant import DivergenceError
 from usv_formation.scenario import ScenarioError, load_scenario
 
-from usv_sim.core.metrics import formation_errors, formation_slots, summary_table, write_metrics
+from usv_sim.core.metrics import formation_errors, formation_slots, summary_table, window_samples, write_metrics
 from .cli import out_folder
 from .core.runner import SERIES, run_headless, write_timeseries_csv
 
@@ -135,20 +135,22 @@ def reference_table(result) -> str:
     tracking: the follower's distance to that reference.  However well it tracks, the first
     stays; the formation error is at most the sum of the two, and at least their difference."""
     sc, m = result.scenario, result.metrics
-    n = min(len(result.t), int(np.floor((m["steady_window_s"] - 1e-9) / m["control_period_s"])) + 1)
-    win = result.series[-n:]
-    sx, sy = formation_slots(win[:, :, :6], np.array(sc.offsets))
+    win = result.series[-min(len(result.t), window_samples(m["steady_window_s"], m["control_period_s"])):]
     xd = SERIES.index("x_d")
-    dx, dy = win[:, :, xd] - sx, win[:, :, xd + 1] - sy
-    rms = lambda a, b: np.sqrt(np.mean(a * a + b * b, axis=0))                       # noqa: E731
-    ref, ref_mean = rms(dx, dy), np.hypot(dx.mean(axis=0), dy.mean(axis=0))
-    track, form = rms(win[:, :, 0] - win[:, :, xd], win[:, :, 1] - win[:, :, xd + 1]), rms(win[:, :, 0] - sx,
-                                                                                      win[:, :, 1] - sy)
-    lines = [f"| follower | formation RMS [m] | its reference off the true slot: RMS / of it steady [m] | "
-             f"tracking RMS [m] |", "|---|---|---|---|"]
-    lines += [f"| {v.name} | {form[i]:.4f} | {ref[i]:.4f} / {ref_mean[i]:.4f} | {track[i]:.4f} |"
+    x, ref = win[:, :, 0:2], win[:, :, xd:xd + 2]                     # true position, the slot it steers to
+    slot = np.stack(formation_slots(win[:, :, :6], np.array(sc.offsets)), axis=-1)
+
+    def rms(d):
+        return np.sqrt(np.mean((d * d).sum(axis=-1), axis=0))
+
+    off, off_steady = rms(ref - slot), np.hypot(*(ref - slot).mean(axis=0).T)
+    form, track = rms(x - slot), rms(x - ref)
+    lines = ["| follower | formation RMS [m] | its reference off the true slot: RMS / of it steady [m] | "
+             "tracking RMS [m] |", "|---|---|---|---|"]
+    lines += [f"| {v.name} | {form[i]:.4f} | {off[i]:.4f} / {off_steady[i]:.4f} | {track[i]:.4f} |"
               for i, v in enumerate(sc.vessels) if v.role == "follower"]
     return f"steady window: the last {m['steady_window_s']:g} s\n" + "\n".join(lines)
+
 
 if __name__ == "__main__":
     sys.exit(main())

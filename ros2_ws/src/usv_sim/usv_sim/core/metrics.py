@@ -60,14 +60,19 @@ class _ErrorTrack:
         }
 
 
+def window_samples(window_s: float, dt: float) -> int:
+    """How many samples a window of `window_s` [s] holds at period `dt`: the samples k with
+    k dt >= t_last - window_s (+1e-9, so a window of whole periods holds its first sample)."""
+    return int(math.floor((window_s - 1e-9) / dt)) + 1
+
+
 class MetricsAccumulator:
     def __init__(self, names: list[str], roles: list[str], dt: float, band_m: float,
                  window_s: float = STEADY_WINDOW_S):
         self.names, self.roles = list(names), list(roles)
         n = len(self.names)
         self.dt, self.band_m = float(dt), float(band_m)
-        # samples k with k h >= t_last - window_s (+1e-9) form the window
-        self.window = int(math.floor((window_s - 1e-9) / self.dt)) + 1
+        self.window = window_samples(window_s, self.dt)
         self.window_len_s = float(window_s)
         self.tracking, self.formation = _ErrorTrack(n, self.window), _ErrorTrack(n, self.window)
         self.count = 0
@@ -100,7 +105,7 @@ class MetricsAccumulator:
     def window_samples(self, count: int | None = None) -> int:
         """How many of the last samples of a run of `count` (default: so far) the window holds."""
         count = self.count if count is None else count
-        return min(count, self.window, int(math.floor((self.window_s(count) - 1e-9) / self.dt)) + 1)
+        return min(count, self.window, window_samples(self.window_s(count), self.dt))
 
     def steady(self, track: _ErrorTrack | None = None) -> np.ndarray:
         """The window's samples (oldest first), shape (m, n), of the tracking error (or `track`)."""
